@@ -11,6 +11,8 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 mod board;
+#[cfg(feature = "stages")]
+mod stages;
 
 use core::fmt::Write as _;
 
@@ -26,7 +28,7 @@ mod scene;
 
 use scene::{COUNT, FRAME_BYTES, HEIGHT, WIDTH};
 
-/// The test frames, in their own linker region (see `memory.x`): on a real
+/// The test frames, in their own linker region (see `link/budget.x`): on a real
 /// board they do not exist, so they stay out of the flash budget.
 #[unsafe(link_section = ".goji_frames")]
 static FRAMES: [u8; FRAME_BYTES * COUNT] = *include_bytes!(concat!(env!("OUT_DIR"), "/frames.rgb"));
@@ -62,6 +64,18 @@ fn run() -> bool {
         4 * CAL_LOOPS
     )
     .ok();
+
+    #[cfg(feature = "stages")]
+    {
+        let Some(first) = FRAMES.get(..FRAME_BYTES) else {
+            return false;
+        };
+        let Ok(frame) = FrameView::new(first, WIDTH, HEIGHT) else {
+            return false;
+        };
+        static WEIGHTS: goji_core::weights::Weights = goji_core::weights::Weights::colour_rule();
+        stages::profile(&mut out, &counter, &frame, &WEIGHTS);
+    }
 
     let mut matched = 0usize;
     for (i, src) in FRAMES.chunks_exact(FRAME_BYTES).enumerate() {
