@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The project's test command (README): installs what it needs, then runs
+# every check. CI runs exactly this.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+scripts/setup.sh
+
+echo; echo "== format and lints"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+echo; echo "== goji-core builds for the Cortex-M7 (no_std, no alloc)"
+cargo build -p goji-core --release --locked --target thumbv7em-none-eabihf
+
+echo; echo "== workspace tests"
+cargo test --workspace --locked
