@@ -41,6 +41,8 @@ pub enum WeightsError {
     BadChecksum { stored: u32, computed: u32 },
     /// Bytes after the declared end of the blob.
     TrailingBytes,
+    /// A reserved header field is not zero (a newer writer's extension).
+    ReservedNotZero,
     /// A float weight cannot be quantised (NaN, infinite or too large).
     NotQuantisable,
 }
@@ -87,6 +89,7 @@ impl fmt::Display for WeightsError {
                 write!(f, "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}")
             }
             WeightsError::TrailingBytes => write!(f, "trailing bytes after the blob"),
+            WeightsError::ReservedNotZero => write!(f, "reserved header field is not zero"),
             WeightsError::NotQuantisable => {
                 write!(f, "a weight is NaN, infinite or too large to quantise")
             }
