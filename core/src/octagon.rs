@@ -1,1 +1,746 @@
-//! (being written)
+//! Stage 3a: the octagon template (paper Eqs. 6–14) and its IoU with the
+//! soil mask (Eq. 15), computed per row in O(height).
+//!
+//! The GA evaluates ~12,500 templates per frame, so the template is never
+//! drawn: [`SoilIndex`] keeps, for every row, the soil run `[start, end)`
+//! when the row's soil is one run (the usual case after denoising), and the
+//! mask's words for the other rows. [`iou`] walks the rows once, with each
+//! boundary column computed by an exact integer reciprocal (one add and one
+//! shift per row, no division), and adds the few multi-run rows with
+//! popcounts. [`iou_by_raster`] is the slow per-pixel definition both are
+//! tested against.
+//!
+//! Geometry: column x in `0..W`, row y in `0..H`, top to bottom. Vertex rows
+//! are `0, (H−1)/3, 2(H−1)/3, H−1`, kept in exact thirds for any height.
+//! A boundary column is the linear interpolation between two vertices,
+//! rounded half up (every value is ≥ 0 for in-image parameters; for others
+//! "half up" means `floor(v + ½)`). The template row holds the pixels
+//! strictly between the left and the right boundary column.
+
+use crate::frame::Geometry;
+use crate::mask::{MASK_WORDS, Mask};
+use crate::{MAX_HEIGHT, MAX_WIDTH};
+
+/// Fractional bits of octagon parameters: they live in 1/64 px so the GA
+/// can move a vertex by less than a pixel.
+pub const FRAC_BITS: u32 = 6;
+/// One pixel in octagon units.
+pub const ONE_PX: i32 = 1 << FRAC_BITS;
+
+/// The paper's octagon ABCDEFGH as its eight column parameters x1…x8, in
+/// 1/64 px (`x[0]` is x1):
+/// A=(x1,0) B=(x2,0) C=(x3,r1) D=(x4,r2) E=(x5,bottom) F=(x6,bottom)
+/// G=(x7,r2) H=(x8,r1). Left boundary A–H–G–F, right boundary B–C–D–E.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Octagon {
+    pub x: [i32; 8],
+}
+
+/// (from, to) parameter indices of the left boundary in bands 0, 1, 2.
+const LEFT: [(usize, usize); 3] = [(0, 7), (7, 6), (6, 5)];
+/// (from, to) parameter indices of the right boundary in bands 0, 1, 2.
+const RIGHT: [(usize, usize); 3] = [(1, 2), (2, 3), (3, 4)];
+
+/// `floor(v / 64 + ½)` for a Q6 value: the paper's pixel rounding.
+fn round_q6(v: i64) -> i64 {
+    (2 * v + i64::from(ONE_PX)).div_euclid(2 * i64::from(ONE_PX))
+}
+
+fn saturate(v: i64) -> i32 {
+    v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+}
+
+/// Band of row `y` for `h1 = H − 1 ≥ 1`: 0 while `3y ≤ h1`, 1 while
+/// `3y ≤ 2·h1`, else 2. Shared integer vertex rows go to the upper band; both
+/// bands' formulas agree there.
+fn band_of(y: i64, h1: i64) -> usize {
+    let t = 3 * y;
+    if t <= h1 {
+        0
+    } else if t <= 2 * h1 {
+        1
+    } else {
+        2
+    }
+}
+
+impl Octagon {
+    /// An octagon from whole-pixel parameters (saturating).
+    pub const fn from_px(x: [i32; 8]) -> Self {
+        let mut q = [0i32; 8];
+        let mut i = 0;
+        while i < 8 {
+            q[i] = x[i].saturating_mul(ONE_PX);
+            i += 1;
+        }
+        Octagon { x: q }
+    }
+
+    /// The parameters rounded to whole pixels, for display.
+    pub fn to_px(&self) -> [i32; 8] {
+        self.x.map(|v| saturate(round_q6(i64::from(v))))
+    }
+
+    /// `(left, right)` boundary columns of row `y` of a `height`-row image;
+    /// the template row is `left < x < right`. Rows outside the image give
+    /// an empty `(0, 0)`, and so does every row of a height above 65,536 (no
+    /// geometry is that tall; the cap keeps the arithmetic exact). A one-row
+    /// image uses the top chord.
+    ///
+    /// This is the reference definition; [`iou`] computes the same numbers
+    /// incrementally.
+    pub fn bounds(&self, y: usize, height: usize) -> (i32, i32) {
+        if y >= height || height > 1 << 16 {
+            return (0, 0);
+        }
+        let x = self.x.map(i64::from);
+        if height < 2 {
+            return (saturate(round_q6(x[0])), saturate(round_q6(x[1])));
+        }
+        // i32 parameters, heights ≤ 2^16: every product below fits an i64.
+        let h1 = (height - 1) as i64;
+        let y = y as i64;
+        let k = band_of(y, h1);
+        let (la, lb) = LEFT[k];
+        let (ra, rb) = RIGHT[k];
+        let t = 3 * y - k as i64 * h1;
+        let one = i64::from(ONE_PX);
+        let edge = |a: i64, b: i64| {
+            // v = a + t(b − a)/h1 in Q6; round(v/64) = floor((2N + 64·h1) / (128·h1)).
+            let n = a * h1 + t * (b - a);
+            saturate((2 * n + one * h1).div_euclid(2 * one * h1))
+        };
+        (edge(x[la], x[lb]), edge(x[ra], x[rb]))
+    }
+
+    /// Whether pixel `(x, y)` is inside the template: `left < x < right`.
+    pub fn contains(&self, x: usize, y: usize, height: usize) -> bool {
+        let (l, r) = self.bounds(y, height);
+        let x = x as i64;
+        i64::from(l) < x && x < i64::from(r)
+    }
+
+    /// Whether this octagon could be a soil corridor in `geometry`: every
+    /// parameter lies in `[0, W−1]` px, and at each vertex row the right
+    /// vertex is at least 2 px right of the left one. The 2 px make every
+    /// template row hold at least one pixel (rounding keeps a ≥ 2 px gap ≥ 2
+    /// columns), so a plausible octagon never pinches or crosses itself.
+    pub fn is_plausible(&self, geometry: Geometry) -> bool {
+        let hi = (geometry.width() as i32 - 1) * ONE_PX;
+        let inside = self.x.iter().all(|&v| (0..=hi).contains(&v));
+        let chords = [(0, 1), (7, 2), (6, 3), (5, 4)];
+        inside
+            && chords.iter().all(|&(l, r)| {
+                let (l, r) = (self.x.get(l).copied(), self.x.get(r).copied());
+                matches!((l, r), (Some(l), Some(r)) if r - l >= 2 * ONE_PX)
+            })
+    }
+
+    /// Draws the template into `mask` (cleared first; its geometry is kept).
+    /// Per pixel and slow: for viewers, fixtures and tests, never for fitness.
+    pub fn rasterise(&self, mask: &mut Mask) {
+        let g = mask.geometry();
+        mask.reset(g);
+        for y in 0..g.height() {
+            let (l, r) = self.bounds(y, g.height());
+            let from = (i64::from(l) + 1).clamp(0, g.width() as i64) as usize;
+            let to = i64::from(r).clamp(0, g.width() as i64) as usize;
+            for x in from..to {
+                mask.set(x, y, true);
+            }
+        }
+    }
+}
+
+/// Intersection and union pixel counts of a template with the soil mask.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Fitness {
+    pub inter: u32,
+    pub union: u32,
+}
+
+impl Fitness {
+    /// IoU × 65536, rounded down; 0 when the union is empty.
+    pub fn q16(&self) -> u32 {
+        if self.union == 0 {
+            return 0;
+        }
+        let q = (u64::from(self.inter) << 16) / u64::from(self.union);
+        q.min(1 << 16) as u32
+    }
+
+    /// Exact comparison of the two IoUs (cross-multiplied, no rounding);
+    /// an empty union counts as IoU 0.
+    pub fn cmp_iou(&self, other: &Fitness) -> core::cmp::Ordering {
+        let a = if self.union == 0 { 0 } else { self.inter };
+        let b = if other.union == 0 { 0 } else { other.inter };
+        let (ua, ub) = (u64::from(self.union.max(1)), u64::from(other.union.max(1)));
+        (u64::from(a) * ub).cmp(&(u64::from(b) * ua))
+    }
+
+    /// IoU as a float, for hosts and reports.
+    pub fn as_f32(&self) -> f32 {
+        if self.union == 0 {
+            0.0
+        } else {
+            self.inter as f32 / self.union as f32
+        }
+    }
+}
+
+/// Fractional bits of the boundary reciprocal. Exact because every
+/// numerator M (< 2^27: `2·65472·511 + 64·511`) times the divisor
+/// D = 128·(H−1) (< 2^16) stays below 2^44 (Lemire, Kaser & Kurz 2019,
+/// "Faster remainder by direct computation", Thm. 1), and M·c < 2^63.
+const RECIP_SHIFT: u32 = 44;
+
+/// Rows of `MAX_HEIGHT` as bits of `u64` words (multi-run row flags).
+const ROW_FLAG_WORDS: usize = MAX_HEIGHT.div_ceil(64);
+
+/// What [`iou`] needs to know about a soil mask, built once per frame.
+///
+/// Size: the mask's words (11,648 B) + two `u16` run bounds per row
+/// (2 × 1,024 B) + 64 B of multi-run row flags + a small header ≈ 13.8 KiB
+/// (`size_of::<SoilIndex>()` is tested). The words cannot be dropped: an
+/// exact count for *any* mask needs its 86,528 bits, so no index under
+/// ~10.6 KiB can be exact; rows with one run never touch them.
+#[derive(Clone)]
+pub struct SoilIndex {
+    geometry: Geometry,
+    soil_total: u32,
+    /// `[start, end)` row ranges of the three bands.
+    bands: [(u16, u16); 3],
+    /// `ceil(2^RECIP_SHIFT / (128·(H−1)))`.
+    recip: u64,
+    /// Soil run of each one-run row; `(0, 0)` for empty and multi-run rows.
+    run_start: [u16; MAX_HEIGHT],
+    run_end: [u16; MAX_HEIGHT],
+    /// Bit y set: row y has more than one soil run (counted from `words`).
+    multi: [u64; ROW_FLAG_WORDS],
+    words: [u64; MASK_WORDS],
+}
+
+impl core::fmt::Debug for SoilIndex {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let multi: u32 = self.multi.iter().map(|w| w.count_ones()).sum();
+        f.debug_struct("SoilIndex")
+            .field("width", &self.geometry.width())
+            .field("height", &self.geometry.height())
+            .field("soil_total", &self.soil_total)
+            .field("multi_run_rows", &multi)
+            .finish()
+    }
+}
+
+impl Default for SoilIndex {
+    fn default() -> Self {
+        SoilIndex::new()
+    }
+}
+
+/// Band rows and reciprocal of a geometry (valid geometries have H ≥ 4).
+const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64) {
+    let h = g.height();
+    let h1 = h - 1;
+    let b1 = h1 / 3 + 1; // first row with 3y > h1
+    let b2 = 2 * h1 / 3 + 1; // first row with 3y > 2·h1
+    let d = 128 * h1 as u64;
+    let recip = ((1u64 << RECIP_SHIFT) + d - 1) / d;
+    (
+        [
+            (0, b1 as u16),
+            (b1 as u16, b2 as u16),
+            (b2 as u16, h as u16),
+        ],
+        recip,
+    )
+}
+
+// The reciprocal bound above assumes parameters ≤ 65472 (1023 px) and H ≤ 512.
+const _: () = assert!(MAX_WIDTH <= 1024 && MAX_HEIGHT <= 512);
+
+impl SoilIndex {
+    /// An index of an empty 416×208 mask; call [`SoilIndex::build`].
+    pub const fn new() -> Self {
+        let (bands, recip) = band_params(Geometry::DEFAULT);
+        SoilIndex {
+            geometry: Geometry::DEFAULT,
+            soil_total: 0,
+            bands,
+            recip,
+            run_start: [0; MAX_HEIGHT],
+            run_end: [0; MAX_HEIGHT],
+            multi: [0; ROW_FLAG_WORDS],
+            words: [0; MASK_WORDS],
+        }
+    }
+
+    /// Indexes a soil mask (soil = 1), replacing what was there. O(pixels/64).
+    pub fn build(&mut self, soil: &Mask) {
+        let g = soil.geometry();
+        let (bands, recip) = band_params(g);
+        self.geometry = g;
+        self.bands = bands;
+        self.recip = recip;
+        self.multi = [0; ROW_FLAG_WORDS];
+        self.words = [0; MASK_WORDS];
+        let src = soil.words();
+        if let Some(dst) = self.words.get_mut(..src.len()) {
+            dst.copy_from_slice(src);
+        }
+        self.soil_total = soil.count_ones();
+        for y in 0..g.height() {
+            let (s, e) = match single_run(soil.row(y)) {
+                Some(run) => run,
+                None => {
+                    if let Some(w) = self.multi.get_mut(y / 64) {
+                        *w |= 1 << (y % 64);
+                    }
+                    (0, 0)
+                }
+            };
+            if let (Some(rs), Some(re)) = (self.run_start.get_mut(y), self.run_end.get_mut(y)) {
+                *rs = s;
+                *re = e;
+            }
+        }
+    }
+
+    pub fn geometry(&self) -> Geometry {
+        self.geometry
+    }
+
+    /// Soil pixels in the whole mask.
+    pub fn soil_total(&self) -> u32 {
+        self.soil_total
+    }
+
+    /// Soil pixels in columns `[x0, x1)` of row `y` (clipped to the image).
+    /// O(1) for one-run rows, O((x1 − x0)/64) otherwise.
+    pub fn count(&self, y: usize, x0: usize, x1: usize) -> u32 {
+        let (w, h) = (self.geometry.width(), self.geometry.height());
+        let x1 = x1.min(w);
+        if y >= h || x0 >= x1 {
+            return 0;
+        }
+        if !self.is_multi(y) {
+            let s = self.run_start.get(y).map_or(0, |&v| usize::from(v));
+            let e = self.run_end.get(y).map_or(0, |&v| usize::from(v));
+            return e.min(x1).saturating_sub(s.max(x0)) as u32;
+        }
+        let row = self.row_words(y);
+        let (k0, k1) = (x0 / 64, (x1 - 1) / 64);
+        let lo = u64::MAX << (x0 % 64);
+        let hi = u64::MAX >> (63 - (x1 - 1) % 64);
+        let mut n = 0;
+        for k in k0..=k1 {
+            let mut m = u64::MAX;
+            if k == k0 {
+                m &= lo;
+            }
+            if k == k1 {
+                m &= hi;
+            }
+            n += (row.get(k).copied().unwrap_or(0) & m).count_ones();
+        }
+        n
+    }
+
+    fn is_multi(&self, y: usize) -> bool {
+        self.multi
+            .get(y / 64)
+            .is_some_and(|w| (w >> (y % 64)) & 1 == 1)
+    }
+
+    fn row_words(&self, y: usize) -> &[u64] {
+        let n = self.geometry.words_per_row();
+        self.words.get(y * n..(y + 1) * n).unwrap_or(&[])
+    }
+}
+
+/// `Some((start, end))` if the row's set bits form one run (or none:
+/// `(0, 0)`), `None` if they form several.
+fn single_run(row: &[u64]) -> Option<(u16, u16)> {
+    let count: u32 = row.iter().map(|w| w.count_ones()).sum();
+    if count == 0 {
+        return Some((0, 0));
+    }
+    let first = row.iter().position(|&w| w != 0)?;
+    let last = row.iter().rposition(|&w| w != 0)?;
+    let start = first * 64 + row.get(first)?.trailing_zeros() as usize;
+    let end = last * 64 + 64 - row.get(last)?.leading_zeros() as usize;
+    (end - start == count as usize).then_some((start as u16, end as u16))
+}
+
+/// IoU of the octagon's template with the indexed soil mask, in O(height).
+///
+/// Exactly [`iou_by_raster`] for every octagon: parameters inside `[0, W−1]`
+/// px (all the GA produces) take the incremental path; others fall back to
+/// [`Octagon::bounds`] per row, with clipping.
+pub fn iou(index: &SoilIndex, oct: &Octagon) -> Fitness {
+    let hi = (index.geometry.width() as i32 - 1) * ONE_PX;
+    let (template, inter) = if oct.x.iter().all(|&v| (0..=hi).contains(&v)) {
+        fast_sums(index, oct)
+    } else {
+        clipped_sums(index, oct)
+    };
+    let union = (template + index.soil_total).saturating_sub(inter);
+    Fitness { inter, union }
+}
+
+/// (template pixels, template ∩ soil) for in-image parameters.
+fn fast_sums(index: &SoilIndex, oct: &Octagon) -> (u32, u32) {
+    let h1 = index.geometry.height() as i64 - 1;
+    let c = index.recip as i64;
+    let x = oct.x.map(i64::from);
+    let one = i64::from(ONE_PX);
+    let (mut template, mut inter) = (0i32, 0i32);
+    for (k, &(y0, y1)) in index.bands.iter().enumerate() {
+        let (y0, y1) = (usize::from(y0), usize::from(y1));
+        let t0 = 3 * y0 as i64 - k as i64 * h1;
+        // acc = M·c with M = 2·(a·h1 + t(b − a)) + 64·h1, so acc >> SHIFT is
+        // floor(M / (128·h1)): the rounded boundary; M steps by 6(b − a).
+        let start = |(a, b): (usize, usize)| {
+            let (a, b) = (x[a], x[b]);
+            let m0 = 2 * (a * h1 + t0 * (b - a)) + one * h1;
+            ((m0 * c) as u64, (6 * (b - a) * c) as u64)
+        };
+        let (al, sl) = start(LEFT[k]);
+        let (ar, sr) = start(RIGHT[k]);
+        let starts = index.run_start.get(y0..y1).unwrap_or(&[]);
+        let ends = index.run_end.get(y0..y1).unwrap_or(&[]);
+        let (t, i) = band_sums(starts, ends, (al, sl), (ar, sr));
+        template += t;
+        inter += i;
+    }
+    let (template, mut inter) = (template as u32, inter as u32);
+    // Multi-run rows were counted as soil-free above: add their overlap.
+    for (wi, &word) in index.multi.iter().enumerate() {
+        let mut bits = word;
+        while bits != 0 {
+            let y = wi * 64 + bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let (l, r) = oct.bounds(y, index.geometry.height());
+            inter += index.count(y, (l + 1) as usize, r.max(0) as usize);
+        }
+    }
+    (template, inter)
+}
+
+/// The row loop: per row two adds and two shifts for the boundaries, then
+/// the template width and its overlap with the row's soil run. Branch-free.
+fn band_sums(starts: &[u16], ends: &[u16], left: (u64, u64), right: (u64, u64)) -> (i32, i32) {
+    let ((mut al, sl), (mut ar, sr)) = (left, right);
+    let (mut template, mut inter) = (0i32, 0i32);
+    for (&s, &e) in starts.iter().zip(ends) {
+        let a = (al >> RECIP_SHIFT) as i32 + 1;
+        let b = (ar >> RECIP_SHIFT) as i32;
+        template += (b - a).max(0);
+        inter += (i32::from(e).min(b) - i32::from(s).max(a)).max(0);
+        al = al.wrapping_add(sl);
+        ar = ar.wrapping_add(sr);
+    }
+    (template, inter)
+}
+
+/// (template pixels, template ∩ soil) for any parameters: per-row reference
+/// bounds, clipped to the image.
+fn clipped_sums(index: &SoilIndex, oct: &Octagon) -> (u32, u32) {
+    let (w, h) = (index.geometry.width() as i64, index.geometry.height());
+    let (mut template, mut inter) = (0u32, 0u32);
+    for y in 0..h {
+        let (l, r) = oct.bounds(y, h);
+        let a = (i64::from(l) + 1).clamp(0, w) as usize;
+        let b = i64::from(r).clamp(0, w) as usize;
+        if b > a {
+            template += (b - a) as u32;
+            inter += index.count(y, a, b);
+        }
+    }
+    (template, inter)
+}
+
+/// The slow reference: IoU by visiting every pixel with
+/// [`Octagon::contains`]. For tests and for checking [`iou`].
+pub fn iou_by_raster(soil: &Mask, oct: &Octagon) -> Fitness {
+    let (w, h) = (soil.width(), soil.height());
+    let (mut inter, mut union) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let t = oct.contains(x, y, h);
+            let s = soil.get(x, y);
+            inter += u32::from(t && s);
+            union += u32::from(t || s);
+        }
+    }
+    Fitness { inter, union }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::rng::SplitMix64;
+    use proptest::prelude::*;
+    use rand_core::RngCore;
+    use std::string::String;
+
+    fn ascii(m: &Mask) -> String {
+        let mut s = String::new();
+        m.write_ascii(&mut s).unwrap();
+        s
+    }
+
+    fn index_of(m: &Mask) -> SoilIndex {
+        let mut ix = SoilIndex::new();
+        ix.build(m);
+        ix
+    }
+
+    /// Hand-computed template of a 16×7 octagon (vertex rows 0, 2, 4, 6),
+    /// with halves rounded up: row 1 left = 3.5 → 4, row 5 left = 1.5 → 2,
+    /// row 5 right = 12.5 → 13.
+    const OCT16: Octagon = Octagon::from_px([4, 11, 13, 13, 12, 2, 1, 3]);
+    const OCT16_ASCII: &str = "
+        .....######.....
+        .....#######....
+        ....#########...
+        ...##########...
+        ..###########...
+        ...##########...
+        ...#########....
+    ";
+
+    #[test]
+    fn template_matches_hand_drawing() {
+        let want = Mask::from_ascii(OCT16_ASCII).unwrap();
+        let mut got = Mask::new(want.geometry());
+        OCT16.rasterise(&mut got);
+        assert_eq!(ascii(&got), ascii(&want));
+        assert_eq!(OCT16.bounds(1, 7), (4, 12));
+        assert_eq!(OCT16.bounds(5, 7), (2, 13));
+        assert_eq!(OCT16.bounds(7, 7), (0, 0));
+        // Its own template as the soil: a perfect match.
+        let f = iou(&index_of(&want), &OCT16);
+        assert_eq!(
+            f,
+            Fitness {
+                inter: 62,
+                union: 62
+            }
+        );
+        assert_eq!(f.q16(), 65536);
+    }
+
+    #[test]
+    fn hand_counted_overlap() {
+        // Soil: columns 4..=11 everywhere (8 × 7 = 56 pixels), plus one
+        // two-run row to exercise the word path.
+        let soil = Mask::from_ascii(
+            "
+            ....########....
+            ....########....
+            ....########....
+            ##..########..##
+            ....########....
+            ....########....
+            ....########....
+            ",
+        )
+        .unwrap();
+        // Per row, template ∩ columns 4..=11: 6, 7, 8, 8, 8, 8, 8 = 53.
+        // Template 62 + soil 60 − 53 = 69.
+        let f = iou(&index_of(&soil), &OCT16);
+        assert_eq!(
+            f,
+            Fitness {
+                inter: 53,
+                union: 69
+            }
+        );
+        assert_eq!(f, iou_by_raster(&soil, &OCT16));
+        assert_eq!(f.q16(), (53u64 * 65536 / 69) as u32);
+    }
+
+    #[test]
+    fn fractional_vertex_rows() {
+        // H = 8: vertex rows 0, 7/3, 14/3, 7. Straight left edge 0 → 21 px
+        // (3 px per row); right edge fixed at 30 px.
+        let o = Octagon::from_px([0, 30, 30, 30, 30, 21, 14, 7]);
+        for y in 0..8 {
+            assert_eq!(o.bounds(y, 8), (3 * y as i32, 30), "row {y}");
+        }
+        // Kinked: x8 = 10 at row 7/3. Row 2 (band 0, 3·2 ≤ 7): 6·10/7 = 8.57
+        // → 9. Row 3 (band 1): 10 + (9 − 7)·4/7 = 11.14 → 11. Row 4 (band 1,
+        // 12 ≤ 14): 10 + 5·4/7 = 12.86 → 13. Row 5 (band 2): 14 + 1·7/7 = 15.
+        let k = Octagon::from_px([0, 30, 30, 30, 30, 21, 14, 10]);
+        let lefts: [i32; 4] = core::array::from_fn(|i| k.bounds(i + 2, 8).0);
+        assert_eq!(lefts, [9, 11, 13, 15]);
+    }
+
+    #[test]
+    fn count_and_totals() {
+        let m = Mask::from_ascii(OCT16_ASCII).unwrap();
+        let ix = index_of(&m);
+        assert_eq!(ix.soil_total(), 62);
+        assert_eq!(ix.count(0, 0, 16), 6);
+        assert_eq!(ix.count(0, 6, 8), 2);
+        assert_eq!(ix.count(0, 8, 6), 0);
+        assert_eq!(ix.count(0, 0, 1000), 6);
+        assert_eq!(ix.count(99, 0, 16), 0);
+        assert_eq!(ix.geometry(), m.geometry());
+    }
+
+    #[test]
+    fn index_size_is_documented() {
+        let n = core::mem::size_of::<SoilIndex>();
+        assert!((13_700..=14_200).contains(&n), "SoilIndex is {n} bytes");
+    }
+
+    #[test]
+    fn empty_and_unbuilt_index_never_panic() {
+        let ix = SoilIndex::new();
+        let f = iou(
+            &ix,
+            &Octagon::from_px([100, 300, 320, 340, 360, 50, 60, 80]),
+        );
+        assert_eq!(f.inter, 0);
+        assert!(f.union > 0);
+        assert_eq!(f.q16(), 0);
+        let empty = Octagon::default();
+        assert_eq!(iou(&ix, &empty), Fitness { inter: 0, union: 0 });
+        assert_eq!(iou(&ix, &empty).q16(), 0);
+        let wild = Octagon {
+            x: [i32::MIN, i32::MAX, -5, 1 << 30, 0, i32::MAX, i32::MIN, 7],
+        };
+        let _ = iou(&ix, &wild);
+        let _ = wild.bounds(3, 0);
+        let _ = wild.bounds(0, 1);
+        let _ = wild.bounds(5, usize::MAX);
+    }
+
+    #[test]
+    fn fitness_order_is_exact() {
+        let a = Fitness { inter: 1, union: 3 };
+        let b = Fitness {
+            inter: 33,
+            union: 100,
+        };
+        assert_eq!(a.cmp_iou(&b), core::cmp::Ordering::Greater);
+        assert_eq!(
+            a.cmp_iou(&Fitness { inter: 2, union: 6 }),
+            core::cmp::Ordering::Equal
+        );
+        assert_eq!(Fitness::default().cmp_iou(&a), core::cmp::Ordering::Less);
+    }
+
+    #[test]
+    fn plausibility() {
+        let g = Geometry::new(16, 7).unwrap();
+        assert!(OCT16.is_plausible(g));
+        let mut thin = OCT16;
+        thin.x[1] = thin.x[0] + ONE_PX; // 1 px chord at the top
+        assert!(!thin.is_plausible(g));
+        let mut out = OCT16;
+        out.x[3] = 16 * ONE_PX;
+        assert!(!out.is_plausible(g));
+    }
+
+    /// A random mask: per row either random bits or a few random runs, with
+    /// density and style from the seed so whole-run, empty and noisy rows all
+    /// occur.
+    fn random_mask(w: usize, h: usize, seed: u64) -> Mask {
+        let mut r = SplitMix64::new(seed);
+        let mut m = Mask::new(Geometry::new(w, h).unwrap());
+        let style = r.next_u64() % 3;
+        for y in 0..h {
+            let runs = match style {
+                0 => 1,
+                1 => r.next_u64() % 3,
+                _ => 0,
+            };
+            if style == 2 {
+                let density = r.next_u64() % 100;
+                for x in 0..w {
+                    m.set(x, y, r.next_u64() % 100 < density);
+                }
+            }
+            for _ in 0..runs {
+                let a = (r.next_u64() % (w as u64 + 1)) as usize;
+                let b = (r.next_u64() % (w as u64 + 1)) as usize;
+                for x in a.min(b)..a.max(b) {
+                    m.set(x, y, true);
+                }
+            }
+        }
+        m
+    }
+
+    fn arb_octagon(w: usize, wild: bool) -> impl Strategy<Value = Octagon> {
+        let hi = (w as i32 - 1) * ONE_PX;
+        let range = if wild { -3 * hi..=4 * hi } else { 0..=hi };
+        proptest::array::uniform8(range).prop_map(|x| Octagon { x })
+    }
+
+    fn case() -> impl Strategy<Value = (Mask, Octagon)> {
+        (8usize..140, 4usize..40, any::<u64>(), any::<bool>()).prop_flat_map(
+            |(w, h, seed, wild)| {
+                let m = random_mask(w, h, seed);
+                (Just(m), arb_octagon(w, wild))
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn iou_equals_raster((soil, oct) in case()) {
+            let ix = index_of(&soil);
+            prop_assert_eq!(iou(&ix, &oct), iou_by_raster(&soil, &oct));
+        }
+
+        #[test]
+        fn count_equals_pixels(w in 8usize..140, h in 4usize..12, seed: u64,
+                               y in 0usize..14, x0 in 0usize..150, x1 in 0usize..150) {
+            let m = random_mask(w, h, seed);
+            let ix = index_of(&m);
+            let naive = (x0..x1.min(w)).filter(|&x| m.get(x, y)).count() as u32;
+            prop_assert_eq!(ix.count(y, x0, x1), naive);
+        }
+    }
+
+    #[test]
+    fn iou_equals_raster_on_default_frame() {
+        // Full size, where the reciprocal's range matters most.
+        let mut r = SplitMix64::new(7);
+        for seed in 0..6 {
+            let soil = random_mask(416, 208, seed);
+            let ix = index_of(&soil);
+            for _ in 0..20 {
+                let x = core::array::from_fn(|_| (r.next_u64() % (415 * 64 + 1)) as i32);
+                let o = Octagon { x };
+                assert_eq!(iou(&ix, &o), iou_by_raster(&soil, &o), "{o:?}");
+            }
+        }
+        // Extreme parameters at the widest and tallest geometries.
+        for (w, h) in [(1024, 84), (128, 512)] {
+            let soil = random_mask(w, h, 3);
+            let ix = index_of(&soil);
+            let hi = (w as i32 - 1) * ONE_PX;
+            for o in [
+                Octagon {
+                    x: [0, hi, hi, hi, hi, 0, 0, 0],
+                },
+                Octagon {
+                    x: [hi, 0, 0, 0, 0, hi, hi, hi],
+                },
+                Octagon {
+                    x: [0, hi, 0, hi, 0, hi, 0, hi],
+                },
+            ] {
+                assert_eq!(iou(&ix, &o), iou_by_raster(&soil, &o), "{w}x{h} {o:?}");
+            }
+        }
+    }
+}
