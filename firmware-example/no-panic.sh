@@ -37,7 +37,8 @@ if [[ -z "$objdump_bin" ]]; then
     exit 1
 fi
 echo "Functions that reach the panic handler by direct calls (depth: callee chain length):"
-"$objdump_bin" -d --no-show-raw-insn -C "$elf" | awk '
+dis=$("$objdump_bin" -d --no-show-raw-insn -C "$elf")
+report=$(awk '
     /^[0-9a-f]+ <.*>:$/ {
         n = $0; sub(/^[0-9a-f]+ </, "", n); sub(/>:$/, "", n)
         if (n !~ /^\$/) fn = n          # skip $t/$d mapping symbols
@@ -45,7 +46,12 @@ echo "Functions that reach the panic handler by direct calls (depth: callee chai
     }
     /\t(bl|b|b\.w|blx|beq\.w|bne\.w)\t0x[0-9a-f]+ </ {
         c = $0; sub(/^[^<]*</, "", c); sub(/>.*/, "", c); sub(/\+0x.*/, "", c)
-        if (c != fn) { key = fn SUBSEP c; if (!(key in seen)) { seen[key] = 1; callers[c] = callers[c] "\x1f" fn } }
+        a = $1; sub(/:$/, "", a)
+        if (c != fn) {
+            key = fn SUBSEP c
+            if (!(key in seen)) { seen[key] = 1; callers[c] = callers[c] "\x1f" fn }
+            sites[key] = sites[key] " " a
+        }
     }
     END {
         root = "__rustc::rust_begin_unwind"
@@ -57,6 +63,25 @@ echo "Functions that reach the panic handler by direct calls (depth: callee chai
                 depth[cs[i]] = depth[f] + 1; via[cs[i]] = f; queue[tail++] = cs[i]
             }
         }
-        for (k = 1; k < tail; k++) { f = queue[k]; printf "  %2d  %s\n        -> %s\n", depth[f], f, via[f] }
-    }'
+        for (k = 1; k < tail; k++) {
+            f = queue[k]
+            printf "  %2d  %s\n        -> %s\n", depth[f], f, via[f]
+            # Call sites in project code (not in core or the runtime): their
+            # inlined source locations follow.
+            if (f !~ /^(<?core::|<?compiler_builtins|__rustc|_\$LT\$core|main$|__stext$)/)
+                print "SITES" sites[f SUBSEP via[f]]
+        }
+    }' <<<"$dis")
+while IFS= read -r line; do
+    if [[ "$line" == SITES* ]]; then
+        for a in ${line#SITES}; do
+            echo "        call site 0x$a, inlined from:"
+            if command -v llvm-symbolizer >/dev/null 2>&1; then
+                llvm-symbolizer --obj="$elf" -i -C "0x$a" | sed -n 'n;p' | sed 's/^/          /'
+            fi
+        done
+    else
+        echo "$line"
+    fi
+done <<<"$report"
 exit 1
