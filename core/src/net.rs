@@ -1,1 +1,643 @@
-//! (being written)
+//! Stage 1: the 27→27→1 sigmoid net in fixed point, per pixel and per frame.
+//!
+//! # Arithmetic (integers only, bit-exact on every target)
+//!
+//! 1. Inputs: the 27 bytes of [`neighbourhood`] plus a constant 255 in the
+//!    bias lane, widened to a padded `[i16; LANES]`.
+//! 2. Hidden unit `j`: `acc = Σ w1[j][k]·x[k]`, an `i16×i16→i32` dot product
+//!    over 32 lanes (x86 `pmaddwd`, Cortex-M7 `SMLAD`); `acc = z·255·2^shift1`.
+//! 3. Hidden sigmoid by lookup: `i = round(acc / 2^(shift1 − SIG_STEP_BITS))`,
+//!    clamped to ±[`SIG_HALF_RANGE`], picks `round(32768·σ(i / (255·2^SIG_STEP_BITS)))`
+//!    (capped at 32767) from a table built at compile time: a step of 1/510
+//!    in `z`, saturated beyond |z| ≈ 11.1.
+//! 4. Output: `acc2 = Σ w2[j]·h[j] + b2·2^15` in `i64` (`SMLALD` on the M7).
+//! 5. Grey: the number of compile-time thresholds `logit((g − ½)/255)`,
+//!    g = 1..=255, that `acc2` reaches — exactly `round(255·σ(z2))` of the
+//!    fixed-point `z2`, found by an 8-step branchless binary search.
+//!
+//! # Accuracy bound
+//!
+//! Against the float net it was quantised from (`f`, with
+//! `Weights::quantise(f) == w`), [`classify`] satisfies
+//! `|classify(w, x) − round(255·f.forward(x))| ≤ `[`Weights::error_bound`]
+//! for every input. The bound follows from the weight rounding (½ LSB per
+//! weight), the table step and Q15 rounding, and `σ' ≤ ¼`, summed worst-case
+//! (see `error_bound`). For a net whose weights all lie within ±1 it is 1;
+//! within ±4 it is 5 (worst case; random nets of that size stay within 1 or
+//! 2, see the tests).
+//!
+//! The trained weights do not exist yet: the tests use [`Weights::colour_rule`]
+//! (hand-set) and random nets built in the tests.
+
+use crate::weights::{BIAS_LANE, HIDDEN, INPUTS, LANES, Weights};
+use crate::{Error, FrameView};
+
+/// Fractional bits of the hidden table's index beyond `1/255`: the table
+/// step in `z` is `1 / (255·2^SIG_STEP_BITS)`.
+pub const SIG_STEP_BITS: u32 = 1;
+/// Table entries either side of zero: `σ` at `SIG_HALF_RANGE` steps
+/// (z ≈ 11.1) already rounds to 32768, so clamping there loses nothing.
+pub const SIG_HALF_RANGE: i32 = 5660;
+const SIG_LEN: usize = 2 * SIG_HALF_RANGE as usize + 1;
+
+/// `round(32768·σ(z_i))`, capped at 32767, for `z_i = (i − SIG_HALF_RANGE)/510`.
+static SIGMOID_Q15: [i16; SIG_LEN] = sigmoid_table();
+/// `round(2^31·logit((g + ½)/255))` for g = 0..=254: output grey `g + 1`
+/// starts there.
+static GREY_THRESHOLDS: [i64; 255] = grey_thresholds();
+
+/// Input order (fixed, trainers rely on it): `k = ((dy+1)*3 + (dx+1))*3 + c`,
+/// `dy, dx` in -1..=1, `c` = R, G, B; frame borders replicate the edge pixel.
+/// Coordinates outside the frame clamp to it.
+pub fn neighbourhood(frame: &FrameView, x: usize, y: usize) -> [u8; INPUTS] {
+    let mut out = [0u8; INPUTS];
+    let xs = [x.saturating_sub(1), x, x.saturating_add(1)];
+    let ys = [y.saturating_sub(1), y, y.saturating_add(1)];
+    let mut slots = out.chunks_exact_mut(3);
+    for &py in &ys {
+        for &px in &xs {
+            if let Some(slot) = slots.next() {
+                slot.copy_from_slice(&frame.pixel(px, py));
+            }
+        }
+    }
+    out
+}
+
+/// Scalar per-pixel reference: exactly the same bits as [`segment`] for that
+/// pixel. 0 = soil … 255 = plant.
+pub fn classify(weights: &Weights, inputs: &[u8; INPUTS]) -> u8 {
+    let mut x = input_vector();
+    for (d, &s) in x.iter_mut().zip(inputs) {
+        *d = i16::from(s);
+    }
+    eval(weights, &x)
+}
+
+/// How [`segment`] samples the frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Subsample {
+    /// The net at every pixel.
+    #[default]
+    Full,
+    /// The net at even `(x, y)`; each value fills its 2×2 block (a quarter
+    /// of the work, for slow boards).
+    Half,
+}
+
+/// Grey plant-likelihood image, row-major: `width*height` bytes of `grey`
+/// written. `BufferTooSmall` if `grey` is shorter.
+pub fn segment(
+    weights: &Weights,
+    frame: &FrameView,
+    sub: Subsample,
+    grey: &mut [u8],
+) -> Result<(), Error> {
+    let w = frame.width();
+    let needed = frame.geometry().pixels();
+    let got = grey.len();
+    let grey = grey
+        .get_mut(..needed)
+        .ok_or(Error::BufferTooSmall { needed, got })?;
+    match sub {
+        Subsample::Full => {
+            for (y, out) in grey.chunks_exact_mut(w).enumerate() {
+                let rows = window(frame, y);
+                let mut x = input_vector();
+                for (px, o) in out.iter_mut().enumerate() {
+                    gather(&rows, px, w, &mut x);
+                    *o = eval(weights, &x);
+                }
+            }
+        }
+        Subsample::Half => {
+            for (y2, pair) in grey.chunks_mut(2 * w).enumerate() {
+                let rows = window(frame, 2 * y2);
+                let (top, bottom) = pair.split_at_mut(w.min(pair.len()));
+                let mut x = input_vector();
+                for (x2, block) in top.chunks_mut(2).enumerate() {
+                    gather(&rows, 2 * x2, w, &mut x);
+                    block.fill(eval(weights, &x));
+                }
+                if bottom.len() == top.len() {
+                    bottom.copy_from_slice(top);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Rows `y-1, y, y+1` with the frame's top and bottom rows replicated.
+fn window<'a>(frame: &FrameView<'a>, y: usize) -> [&'a [u8]; 3] {
+    [
+        frame.row(y.saturating_sub(1)),
+        frame.row(y),
+        frame.row(y.saturating_add(1)),
+    ]
+}
+
+/// A padded input vector: zeros, and the constant 1.0 (255) the bias needs.
+fn input_vector() -> [i16; LANES] {
+    let mut x = [0i16; LANES];
+    if let Some(b) = x.get_mut(BIAS_LANE) {
+        *b = 255;
+    }
+    x
+}
+
+/// Fills lanes 0..27 of `x` with pixel `px`'s neighbourhood from a 3-row
+/// window of a frame `w` pixels wide (same order as [`neighbourhood`]).
+#[inline(always)]
+fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [i16; LANES]) {
+    if px >= 1 && px + 1 < w {
+        // Interior: each row's three pixels are 9 contiguous bytes.
+        let start = 3 * (px - 1);
+        for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
+            if let Some(src) = row.get(start..start + 9) {
+                for (d, &s) in lanes.iter_mut().zip(src) {
+                    *d = i16::from(s);
+                }
+            }
+        }
+    } else {
+        let cols = [px.saturating_sub(1), px, (px + 1).min(w.saturating_sub(1))];
+        for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
+            for (pix, &c) in lanes.chunks_exact_mut(3).zip(&cols) {
+                if let Some(src) = row.get(3 * c..3 * c + 3) {
+                    for (d, &s) in pix.iter_mut().zip(src) {
+                        *d = i16::from(s);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The net on one padded input vector: the single arithmetic path that
+/// [`classify`] and [`segment`] share.
+#[inline(always)]
+fn eval(weights: &Weights, x: &[i16; LANES]) -> u8 {
+    let mut acc = [0i32; HIDDEN];
+    for (a, row) in acc.iter_mut().zip(&weights.w1) {
+        *a = dot(row, x);
+    }
+    // shift1 >= SIG_STEP_BITS is a Weights invariant.
+    let drop = u32::from(weights.shift1).saturating_sub(SIG_STEP_BITS);
+    let half = (1i32 << drop) >> 1;
+    let mut acc2 = i64::from(weights.b2) << 15;
+    for (&a, &w2) in acc.iter().zip(&weights.w2) {
+        // |a| < 2^28, so neither the add nor the shift can overflow.
+        let i = ((a + half) >> drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
+        let h = SIGMOID_Q15.get(i as usize).copied().unwrap_or(0);
+        acc2 += i64::from(w2) * i64::from(h);
+    }
+    grey(acc2, weights.shift2)
+}
+
+/// `Σ a[k]·b[k]` over 32 lanes. Cannot overflow: one operand is a byte or
+/// the bias constant (≤ 255), so |sum| ≤ 28·32768·255 < 2^28.
+#[inline(always)]
+fn dot(a: &[i16; LANES], b: &[i16; LANES]) -> i32 {
+    a.iter()
+        .zip(b)
+        .map(|(&p, &q)| i32::from(p) * i32::from(q))
+        .fold(0i32, i32::wrapping_add)
+}
+
+/// Output grey level of the accumulator `acc2 = z2·2^(shift2+15)`.
+#[inline(always)]
+fn grey(acc2: i64, shift2: u8) -> u8 {
+    // To the thresholds' 2^-31 units; |acc2| < 2^36 and shift2 <= 16, so the
+    // result stays below 2^52.
+    let v = acc2 << 16u8.saturating_sub(shift2);
+    let mut g = 0usize;
+    for step in [128usize, 64, 32, 16, 8, 4, 2, 1] {
+        let t = GREY_THRESHOLDS
+            .get(g + step - 1)
+            .copied()
+            .unwrap_or(i64::MAX);
+        g += if v >= t { step } else { 0 };
+    }
+    g as u8
+}
+
+// --- compile-time tables (f64 arithmetic in const fn is IEEE-exact and
+// deterministic; the tests check them against libm) ---
+
+const LN2: f64 = core::f64::consts::LN_2;
+
+/// e^x for |x| <= 40, to within a few ulp.
+const fn exp_const(x: f64) -> f64 {
+    // x = k·ln2 + r, |r| <= ln2/2; Cody–Waite split of ln2 keeps r exact.
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let kf = x / LN2;
+    let k = if kf < 0.0 {
+        (kf - 0.5) as i32
+    } else {
+        (kf + 0.5) as i32
+    };
+    let r = x - k as f64 * LN2_HI - k as f64 * LN2_LO;
+    let mut sum = 1.0;
+    let mut term = 1.0;
+    let mut n = 1;
+    while n <= 24 {
+        term = term * r / n as f64;
+        sum += term;
+        n += 1;
+    }
+    let mut k = k;
+    while k > 0 {
+        sum *= 2.0;
+        k -= 1;
+    }
+    while k < 0 {
+        sum *= 0.5;
+        k += 1;
+    }
+    sum
+}
+
+/// ln(y) for y > 0.
+const fn ln_const(y: f64) -> f64 {
+    let mut m = y;
+    let mut e = 0i32;
+    while m >= 2.0 {
+        m *= 0.5;
+        e += 1;
+    }
+    while m < 1.0 {
+        m *= 2.0;
+        e -= 1;
+    }
+    if m > core::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    // ln m = 2·atanh(t), t = (m-1)/(m+1), |t| <= 0.172.
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let mut power = t;
+    let mut sum = 0.0;
+    let mut n = 1;
+    while n < 60 {
+        sum += power / n as f64;
+        power *= t2;
+        n += 2;
+    }
+    e as f64 * LN2 + 2.0 * sum
+}
+
+const fn round_const(v: f64) -> i64 {
+    if v < 0.0 {
+        (v - 0.5) as i64
+    } else {
+        (v + 0.5) as i64
+    }
+}
+
+const fn sigmoid_table() -> [i16; SIG_LEN] {
+    let mut t = [0i16; SIG_LEN];
+    let mut i = 0;
+    while i < SIG_LEN {
+        let z = (i as f64 - SIG_HALF_RANGE as f64) / (255.0 * (1u32 << SIG_STEP_BITS) as f64);
+        let q = round_const(32768.0 / (1.0 + exp_const(-z)));
+        t[i] = if q > 32767 { 32767 } else { q as i16 };
+        i += 1;
+    }
+    t
+}
+
+const fn grey_thresholds() -> [i64; 255] {
+    let mut t = [0i64; 255];
+    let mut g = 0;
+    while g < 255 {
+        let p = (g as f64 + 0.5) / 255.0;
+        t[g] = round_const(ln_const(p / (1.0 - p)) * 2_147_483_648.0);
+        g += 1;
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+
+    use super::*;
+    use crate::weights::FloatWeights;
+    use crate::weights::tests::{TestRng, random_float_net};
+    use proptest::prelude::*;
+    use std::vec;
+    use std::vec::Vec;
+
+    fn float_grey(f: &FloatWeights, x: &[u8; INPUTS]) -> i32 {
+        libm::roundf(255.0 * f.forward(x)) as i32
+    }
+
+    /// A `w×h` frame with `pad` bytes after each row, random pixels.
+    fn random_frame(rng: &mut TestRng, w: usize, h: usize, pad: usize) -> Vec<u8> {
+        let stride = 3 * w + pad;
+        (0..stride * h).map(|_| rng.next_u64() as u8).collect()
+    }
+
+    #[test]
+    fn const_exp_and_ln_match_libm() {
+        let mut z = -30.0;
+        while z <= 30.0 {
+            let (a, b) = (exp_const(z), libm::exp(z));
+            assert!(((a - b) / b).abs() < 1e-14, "exp({z}) = {a} vs {b}");
+            let y = libm::exp(z);
+            assert!((ln_const(y) - z).abs() < 1e-13, "ln({y})");
+            z += 0.0137;
+        }
+    }
+
+    #[test]
+    fn sigmoid_table_matches_libm() {
+        for (i, &q) in SIGMOID_Q15.iter().enumerate() {
+            let z = (i as f64 - f64::from(SIG_HALF_RANGE)) / 510.0;
+            let want = libm::round(32768.0 / (1.0 + libm::exp(-z))).min(32767.0) as i16;
+            assert_eq!(q, want, "entry {i}");
+        }
+        // The ends are saturated, so clamping the index there loses nothing.
+        assert_eq!(SIGMOID_Q15[0], 0);
+        assert_eq!(SIGMOID_Q15[SIG_LEN - 1], 32767);
+        let beyond = f64::from(SIG_HALF_RANGE) / 510.0;
+        assert!(32768.0 / (1.0 + libm::exp(-beyond)) >= 32767.5);
+        assert!(SIGMOID_Q15.windows(2).all(|p| p[0] <= p[1]));
+    }
+
+    #[test]
+    fn grey_thresholds_match_libm_and_round_like_the_float() {
+        for (g, &t) in GREY_THRESHOLDS.iter().enumerate() {
+            let p = (g as f64 + 0.5) / 255.0;
+            let want = libm::log(p / (1.0 - p)) * 2_147_483_648.0;
+            assert!((t as f64 - want).abs() <= 1.0, "threshold {g}");
+        }
+        // grey() on exact z values equals round(255·σ(z)).
+        for shift2 in [0u8, 7, 16] {
+            let mut z = -8.0f64;
+            while z < 8.0 {
+                let acc2 = libm::round(z * f64::from(1u32 << (shift2 + 15))) as i64;
+                let zq = acc2 as f64 / f64::from(1u32 << (shift2 + 15));
+                let want = libm::round(255.0 / (1.0 + libm::exp(-zq))) as u8;
+                assert_eq!(grey(acc2, shift2), want, "z = {zq}, shift2 = {shift2}");
+                z += 0.00731;
+            }
+        }
+        // The accumulator's extremes (|acc2| < 2^36) at both shift ends.
+        for shift2 in [0, 16] {
+            assert_eq!(grey(-(1 << 36), shift2), 0);
+            assert_eq!(grey(1 << 36, shift2), 255);
+        }
+    }
+
+    #[test]
+    fn neighbourhood_order_and_replicated_edges() {
+        // 8×4 frame, pixel (x, y) = (x, y, 100 + x + 10·y).
+        let mut buf = [0u8; 8 * 4 * 3];
+        for y in 0..4 {
+            for x in 0..8 {
+                buf[3 * (8 * y + x)..][..3].copy_from_slice(&[
+                    x as u8,
+                    y as u8,
+                    (100 + x + 10 * y) as u8,
+                ]);
+            }
+        }
+        let f = FrameView::new(&buf, 8, 4).unwrap();
+        let px = |x: u8, y: u8| [x, y, 100 + x + 10 * y];
+        let expect = |cols: [u8; 3], rows: [u8; 3]| {
+            let mut e = [0u8; INPUTS];
+            for (dy, &yy) in rows.iter().enumerate() {
+                for (dx, &xx) in cols.iter().enumerate() {
+                    e[(dy * 3 + dx) * 3..][..3].copy_from_slice(&px(xx, yy));
+                }
+            }
+            e
+        };
+        assert_eq!(neighbourhood(&f, 3, 2), expect([2, 3, 4], [1, 2, 3]));
+        assert_eq!(neighbourhood(&f, 0, 0), expect([0, 0, 1], [0, 0, 1]));
+        assert_eq!(neighbourhood(&f, 7, 3), expect([6, 7, 7], [2, 3, 3]));
+        assert_eq!(neighbourhood(&f, 99, 99), expect([7, 7, 7], [3, 3, 3]));
+        // k = ((dy+1)*3 + (dx+1))*3 + c: the G of (dx, dy) = (1, -1) is k = 7.
+        assert_eq!(neighbourhood(&f, 3, 2)[7], 1);
+        assert_eq!(neighbourhood(&f, 3, 2)[6], 4);
+    }
+
+    #[test]
+    fn error_bound_of_small_nets_is_one() {
+        let mut rng = TestRng(11);
+        for _ in 0..50 {
+            let w = Weights::quantise(&random_float_net(&mut rng, 1.0)).unwrap();
+            assert_eq!(w.error_bound(), 1, "shifts {} {}", w.shift1(), w.shift2());
+        }
+        // The worst net of that size: every weight at the top of the range.
+        let mut f = FloatWeights::default();
+        for v in f.w1.iter_mut().flatten().chain(&mut f.b1).chain(&mut f.w2) {
+            *v = 0.999;
+        }
+        f.b2 = -0.999;
+        assert_eq!(Weights::quantise(&f).unwrap().error_bound(), 1);
+        let mut rng = TestRng(12);
+        let bounds: Vec<u32> = (0..20)
+            .map(|_| {
+                Weights::quantise(&random_float_net(&mut rng, 4.0))
+                    .unwrap()
+                    .error_bound()
+            })
+            .collect();
+        std::println!("error bounds at scale 4: {bounds:?}");
+    }
+
+    /// Typical error of random nets (deterministic seeds): much smaller than
+    /// the worst case `error_bound`.
+    #[test]
+    fn typical_error_of_random_nets() {
+        let mut rng = TestRng(2024);
+        for scale in [0.5f32, 1.0, 2.0, 4.0, 8.0] {
+            let mut hist = [0usize; 8];
+            for _ in 0..40 {
+                let f = random_float_net(&mut rng, scale);
+                let w = Weights::quantise(&f).unwrap();
+                for _ in 0..500 {
+                    let mut x = [0u8; INPUTS];
+                    for b in &mut x {
+                        *b = rng.next_u64() as u8;
+                    }
+                    let e = (i32::from(classify(&w, &x)) - float_grey(&f, &x)).unsigned_abs();
+                    hist[(e as usize).min(7)] += 1;
+                }
+            }
+            std::println!("scale {scale}: |error| histogram {hist:?}");
+            let worst = hist.iter().rposition(|&n| n > 0).unwrap_or(0);
+            assert!(worst <= 1, "scale {scale}: {hist:?}");
+        }
+    }
+
+    #[test]
+    fn saturation_matches_the_float_net() {
+        let mut rng = TestRng(99);
+        for b2 in [-40.0f32, 40.0] {
+            let mut f = random_float_net(&mut rng, 30.0);
+            f.b2 = b2 * 30.0;
+            f.w2 = [0.5; HIDDEN];
+            let w = Weights::quantise(&f).unwrap();
+            for v in [0u8, 1, 128, 254, 255] {
+                let x = [v; INPUTS];
+                assert_eq!(
+                    i32::from(classify(&w, &x)),
+                    float_grey(&f, &x),
+                    "b2 {b2} v {v}"
+                );
+            }
+        }
+        // Saturated hidden units: huge layer-1 weights, moderate output.
+        let mut f = random_float_net(&mut rng, 1.0);
+        for row in &mut f.w1 {
+            for w in row.iter_mut() {
+                *w *= 1000.0;
+            }
+        }
+        let w = Weights::quantise(&f).unwrap();
+        for v in [0u8, 255] {
+            let x = [v; INPUTS];
+            let e = (i32::from(classify(&w, &x)) - float_grey(&f, &x)).abs();
+            assert!(e <= 1, "v {v}: error {e}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// The stated bound, over random nets of many sizes and random inputs.
+        #[test]
+        fn fixed_point_stays_within_error_bound(
+            seed in any::<u64>(),
+            log_scale in -4.0f32..6.0,
+            inputs in proptest::collection::vec(any::<[u8; INPUTS]>(), 16),
+        ) {
+            let f = random_float_net(&mut TestRng(seed), libm::exp2f(log_scale));
+            let w = Weights::quantise(&f).unwrap();
+            let bound = w.error_bound() as i32;
+            for x in inputs.iter().chain(&[[0u8; INPUTS], [255u8; INPUTS]]) {
+                let e = (i32::from(classify(&w, x)) - float_grey(&f, x)).abs();
+                prop_assert!(e <= bound, "error {} > bound {}", e, bound);
+            }
+        }
+
+        #[test]
+        fn segment_equals_classify_per_pixel(
+            seed in any::<u64>(),
+            w in 8usize..40,
+            h in 4usize..20,
+            pad in 0usize..7,
+            half in any::<bool>(),
+        ) {
+            let mut rng = TestRng(seed);
+            let net = Weights::quantise(&random_float_net(&mut rng, 2.0)).unwrap();
+            let buf = random_frame(&mut rng, w, h, pad);
+            let frame = FrameView::with_stride(&buf, w, h, 3 * w + pad).unwrap();
+            let sub = if half { Subsample::Half } else { Subsample::Full };
+            let mut grey = vec![0xA5u8; w * h + 5];
+            segment(&net, &frame, sub, &mut grey).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    let (sx, sy) = if half { (x & !1, y & !1) } else { (x, y) };
+                    let want = classify(&net, &neighbourhood(&frame, sx, sy));
+                    prop_assert_eq!(grey[y * w + x], want, "({}, {})", x, y);
+                }
+            }
+            prop_assert!(grey[w * h..].iter().all(|&b| b == 0xA5), "wrote past w*h");
+        }
+    }
+
+    #[test]
+    fn grey_buffer_too_short_is_an_error() {
+        let buf = [0u8; 9 * 5 * 3];
+        let frame = FrameView::new(&buf, 9, 5).unwrap();
+        let mut grey = [0u8; 44];
+        for sub in [Subsample::Full, Subsample::Half] {
+            assert_eq!(
+                segment(&Weights::colour_rule(), &frame, sub, &mut grey),
+                Err(Error::BufferTooSmall {
+                    needed: 45,
+                    got: 44
+                })
+            );
+        }
+    }
+
+    /// Plant columns left and right (dark, light and yellow-green leaves),
+    /// soil in the middle (grey, yellow-brown, dark), as in the paper's frames.
+    #[test]
+    fn colour_rule_separates_green_plants_from_grey_and_yellow_soil() {
+        let (w, h) = (48, 12);
+        let leaves = [[40, 110, 35], [120, 190, 70], [150, 185, 60], [70, 140, 60]];
+        let soils = [
+            [128, 128, 128],
+            [190, 170, 110],
+            [160, 140, 100],
+            [60, 55, 50],
+            [210, 200, 170],
+        ];
+        let mut buf = vec![0u8; 3 * w * h];
+        let mut rng = TestRng(5);
+        let mut truth = vec![false; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let plant = !(12..36).contains(&x);
+                let r = rng.next_u64() as usize;
+                let base = if plant { leaves[r % 4] } else { soils[r % 5] };
+                for c in 0..3 {
+                    // A little sensor noise, ±8.
+                    let n = (rng.next_u64() % 17) as i32 - 8;
+                    buf[3 * (y * w + x) + c] = (base[c] + n).clamp(0, 255) as u8;
+                }
+                truth[y * w + x] = plant;
+            }
+        }
+        let frame = FrameView::new(&buf, w, h).unwrap();
+        let mut grey = vec![0u8; w * h];
+        segment(&Weights::colour_rule(), &frame, Subsample::Full, &mut grey).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                // The columns next to the plant/soil edge see both classes.
+                if (11..=12).contains(&x) || (35..=36).contains(&x) {
+                    continue;
+                }
+                let g = grey[y * w + x];
+                if truth[y * w + x] {
+                    assert!(g >= 200, "plant ({x}, {y}) = {g}");
+                } else {
+                    assert!(g <= 40, "soil ({x}, {y}) = {g}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn odd_sizes_fill_every_pixel() {
+        let mut rng = TestRng(77);
+        for (w, h) in [(9, 5), (8, 4), (13, 7), (416, 208)] {
+            let buf = random_frame(&mut rng, w, h, 1);
+            let frame = FrameView::with_stride(&buf, w, h, 3 * w + 1).unwrap();
+            let net = Weights::quantise(&random_float_net(&mut rng, 3.0)).unwrap();
+            let mut full = vec![0u8; w * h];
+            let mut half = vec![0u8; w * h];
+            segment(&net, &frame, Subsample::Full, &mut full).unwrap();
+            segment(&net, &frame, Subsample::Half, &mut half).unwrap();
+            // Half equals Full at even (x, y) and copies it into the block.
+            for y in 0..h {
+                for x in 0..w {
+                    assert_eq!(
+                        half[y * w + x],
+                        full[(y & !1) * w + (x & !1)],
+                        "{w}x{h} ({x}, {y})"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -511,7 +511,7 @@ const fn crc_table() -> [u32; 256] {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     extern crate std;
 
     use super::*;
