@@ -1,0 +1,601 @@
+//! The synthetic camera: one ray per pixel through the Rapier query pipeline, shaded by material,
+//! procedural world-space texture, sun and sky, cast shadows, then sensor effects.
+//!
+//! Cost control (the query pipeline does ~2.5 M rays/s on one core here):
+//! - the ground is intersected analytically on the terrain grid, so each primary ray through the
+//!   pipeline is limited to the ground distance and excludes the ground collider;
+//! - shadows come from a lazily filled shadow map in the sun's frame: a texel's occluder depth is
+//!   one ray through the pipeline (with the same leaf-gap see-through as primary rays), computed
+//!   the first time a pixel needs it, so near ground shares texels and far ground costs little;
+//! - every texture is a pure function of world position, so the multi-threaded path (bands of
+//!   rows, each with its own shadow cache) gives the same bytes as the single-threaded one.
+
+use crate::camera::{Camera, Vec3};
+use crate::error::SimError;
+use crate::garden::{Garden, Material};
+use crate::lighting::{Category, Lighting};
+use crate::noise::{hash3, value2, value3};
+use crate::world::{Hit, World};
+use std::path::Path;
+
+/// Camera motion during the exposure, for motion blur.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Linear velocity of the camera (m/s, world).
+    pub velocity: Vec3,
+    /// Yaw rate (rad/s).
+    pub yaw_rate: f32,
+    /// Exposure time (s).
+    pub exposure_s: f32,
+}
+
+/// Render settings that are not part of the scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    /// Worker threads: 1 = single-threaded (default); results are identical for any count.
+    pub threads: usize,
+    /// Standard deviation of sensor noise in 8-bit levels.
+    pub sensor_noise: f32,
+    /// Vignetting strength (0 = none; 0.25 darkens the corners by about a quarter).
+    pub vignette: f32,
+    /// Motion blur from camera motion (None = sharp).
+    pub motion: Option<Motion>,
+    /// JPEG round trip at this quality (None = lossless).
+    pub jpeg_quality: Option<u8>,
+    /// Seed of the sensor noise.
+    pub noise_seed: u64,
+    /// Farthest distance rendered (beyond: sky).
+    pub max_distance: f32,
+    /// Shadow map texel size near the camera (m).
+    pub shadow_texel: f32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            threads: 1,
+            sensor_noise: 2.5,
+            vignette: 0.22,
+            motion: None,
+            jpeg_quality: None,
+            noise_seed: 0,
+            max_distance: 60.0,
+            shadow_texel: 0.025,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// Rejects nonsense settings.
+    pub fn validate(&self) -> Result<(), SimError> {
+        use crate::error::check_range;
+        if self.threads == 0 || self.threads > 256 {
+            return Err(SimError::spec("threads", format!("must be in [1, 256], got {}", self.threads)));
+        }
+        check_range("sensor_noise", self.sensor_noise, 0.0, 64.0)?;
+        check_range("vignette", self.vignette, 0.0, 1.0)?;
+        check_range("max_distance", self.max_distance, 1.0, 1000.0)?;
+        check_range("shadow_texel", self.shadow_texel, 0.005, 1.0)?;
+        if let Some(q) = self.jpeg_quality {
+            if !(1..=100).contains(&q) {
+                return Err(SimError::spec("jpeg_quality", format!("must be in [1, 100], got {q}")));
+            }
+        }
+        if let Some(m) = self.motion {
+            check_range("motion.exposure_s", m.exposure_s, 0.0, 1.0)?;
+            check_range("motion.yaw_rate", m.yaw_rate, -10.0, 10.0)?;
+            for v in [m.velocity.x, m.velocity.y, m.velocity.z] {
+                check_range("motion.velocity", v, -50.0, 50.0)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A rendered frame with its ground truth.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// RGB888, row-major.
+    pub rgb: Vec<u8>,
+    /// Plant mask: 255 where the pixel sees a plant or weed collider (after leaf gaps), else 0.
+    pub mask: Vec<u8>,
+    /// Distance along each pixel's ray to what it sees (f32::INFINITY for sky).
+    pub depth: Vec<f32>,
+}
+
+impl Frame {
+    /// Fraction of pixels that see a plant.
+    pub fn plant_fraction(&self) -> f32 {
+        let n = self.mask.iter().filter(|&&m| m != 0).count();
+        n as f32 / self.mask.len().max(1) as f32
+    }
+
+    /// The plant mask as the detector's bit-packed mask.
+    pub fn to_mask(&self) -> Result<goji_core::Mask, SimError> {
+        let g = goji_core::Geometry::new(self.width, self.height)
+            .map_err(|e| SimError::spec("geometry", format!("{e:?}")))?;
+        let mut m = goji_core::Mask::new(g);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                if self.mask.get(y * self.width + x).is_some_and(|&v| v != 0) {
+                    m.set(x, y, true);
+                }
+            }
+        }
+        Ok(m)
+    }
+
+    /// PNG bytes of the RGB image.
+    pub fn png_bytes(&self) -> Result<Vec<u8>, SimError> {
+        encode_png(&self.rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
+    }
+
+    /// PNG bytes of the mask (8-bit grey).
+    pub fn mask_png_bytes(&self) -> Result<Vec<u8>, SimError> {
+        encode_png(&self.mask, self.width, self.height, image::ExtendedColorType::L8)
+    }
+
+    /// Writes the RGB image as PNG.
+    pub fn save_png(&self, path: &Path) -> Result<(), SimError> {
+        write_file(path, &self.png_bytes()?)
+    }
+}
+
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
+    std::fs::write(path, bytes).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+pub(crate) fn encode_png(
+    data: &[u8],
+    w: usize,
+    h: usize,
+    ty: image::ExtendedColorType,
+) -> Result<Vec<u8>, SimError> {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(data, w as u32, h as u32, ty)
+        .map_err(|e| SimError::Image {
+            path: Default::default(),
+            message: e.to_string(),
+        })?;
+    Ok(out)
+}
+
+fn jpeg_round_trip(rgb: &[u8], w: usize, h: usize, q: u8) -> Result<Vec<u8>, SimError> {
+    let err = |e: image::ImageError| SimError::Image {
+        path: Default::default(),
+        message: e.to_string(),
+    };
+    let mut buf = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q)
+        .encode(rgb, w as u32, h as u32, image::ExtendedColorType::Rgb8)
+        .map_err(err)?;
+    let img = image::load_from_memory_with_format(&buf, image::ImageFormat::Jpeg).map_err(err)?;
+    Ok(img.to_rgb8().into_raw())
+}
+
+/// Lazily filled orthographic shadow map in the sun's frame.
+struct ShadowMap {
+    sun: Vec3,
+    su: Vec3,
+    sv: Vec3,
+    /// Origin of the map plane (above all geometry).
+    q: Vec3,
+    texel: f32,
+    a0: f32,
+    b0: f32,
+    nx: usize,
+    ny: usize,
+    /// Occluder depth from the plane along -sun; NaN = not computed yet, INFINITY = open sky.
+    depth: Vec<f32>,
+}
+
+const SHADOW_BIAS: f32 = 0.05;
+
+impl ShadowMap {
+    fn new(sun: Vec3, camera: &Camera, opts: &RenderOptions) -> ShadowMap {
+        let helper = if sun.z.abs() < 0.9 { Vec3::new(0.0, 0.0, 1.0) } else { Vec3::new(1.0, 0.0, 0.0) };
+        let su = sun.cross(helper).normalize();
+        let sv = sun.cross(su).normalize();
+        let p = camera.pose.position;
+        let base = Vec3::new(p.x, p.y, 0.0);
+        let s0 = 4.0 / sun.z.max(0.05);
+        let q = base + sun * s0;
+        // The region the camera can see: ahead up to 25 m, ±6 m sideways, up to canopy height.
+        let (f, _, _) = camera.pose.axes();
+        let fwd = Vec3::new(f.x, f.y, 0.0).normalize();
+        let left = Vec3::new(-fwd.y, fwd.x, 0.0);
+        let (mut amin, mut amax, mut bmin, mut bmax) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+        for df in [-1.0f32, 25.0] {
+            for dl in [-6.0f32, 6.0] {
+                for z in [-0.2f32, 2.4] {
+                    let c = base + fwd * df + left * dl + Vec3::new(0.0, 0.0, z) - q;
+                    let (a, b) = (c.dot(su), c.dot(sv));
+                    amin = amin.min(a);
+                    amax = amax.max(a);
+                    bmin = bmin.min(b);
+                    bmax = bmax.max(b);
+                }
+            }
+        }
+        let mut texel = opts.shadow_texel;
+        while ((amax - amin) / texel) * ((bmax - bmin) / texel) > 4.0e6 {
+            texel *= 1.5;
+        }
+        let nx = ((amax - amin) / texel).ceil() as usize + 1;
+        let ny = ((bmax - bmin) / texel).ceil() as usize + 1;
+        ShadowMap {
+            sun,
+            su,
+            sv,
+            q,
+            texel,
+            a0: amin,
+            b0: bmin,
+            nx,
+            ny,
+            depth: vec![f32::NAN; nx * ny],
+        }
+    }
+
+    fn occluder(&mut self, world: &World, i: usize, j: usize) -> f32 {
+        let k = j * self.nx + i;
+        let Some(&d) = self.depth.get(k) else {
+            return f32::INFINITY;
+        };
+        if !d.is_nan() {
+            return d;
+        }
+        let a = self.a0 + (i as f32 + 0.5) * self.texel;
+        let b = self.b0 + (j as f32 + 0.5) * self.texel;
+        let o = self.q + self.su * a + self.sv * b;
+        let max_t = (o.z + 0.3) / self.sun.z.max(0.05);
+        let d = world.trace_plants(o, -self.sun, max_t).map_or(f32::INFINITY, |h: Hit| h.t);
+        if let Some(slot) = self.depth.get_mut(k) {
+            *slot = d;
+        }
+        d
+    }
+
+    /// Fraction of sun reaching p, in [0, 1], with 2×2 bilinear percentage-closer filtering.
+    fn light(&mut self, world: &World, p: Vec3) -> f32 {
+        let rel = p - self.q;
+        let a = (rel.dot(self.su) - self.a0) / self.texel - 0.5;
+        let b = (rel.dot(self.sv) - self.b0) / self.texel - 0.5;
+        if a < 0.0 || b < 0.0 || a >= (self.nx - 1) as f32 || b >= (self.ny - 1) as f32 {
+            return 1.0;
+        }
+        let depth_p = -rel.dot(self.sun);
+        let (i, j) = (a as usize, b as usize);
+        let (fa, fb) = (a - i as f32, b - j as f32);
+        let mut lit = |ii: usize, jj: usize| -> f32 {
+            if self.occluder(world, ii, jj) < depth_p - SHADOW_BIAS { 0.0 } else { 1.0 }
+        };
+        let l00 = lit(i, j);
+        let l10 = lit(i + 1, j);
+        let l01 = lit(i, j + 1);
+        let l11 = lit(i + 1, j + 1);
+        (l00 * (1.0 - fa) + l10 * fa) * (1.0 - fb) + (l01 * (1.0 - fa) + l11 * fa) * fb
+    }
+}
+
+/// Renders frames of one world under one lighting.
+#[derive(Debug)]
+pub struct Renderer<'w> {
+    /// The scene.
+    pub world: &'w World,
+    /// Sun and sky.
+    pub lighting: Lighting,
+}
+
+fn mul(c: [f32; 3], s: f32) -> [f32; 3] {
+    [c[0] * s, c[1] * s, c[2] * s]
+}
+fn add(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn modulate(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
+}
+fn lerp3(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
+    add(mul(a, 1.0 - t), mul(b, t))
+}
+fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Per-pixel result before post-processing.
+#[derive(Clone, Copy)]
+struct Sample {
+    colour: [f32; 3],
+    plant: bool,
+    depth: f32,
+}
+
+impl<'w> Renderer<'w> {
+    /// A renderer for `world` under `lighting`.
+    pub fn new(world: &'w World, lighting: Lighting) -> Self {
+        Renderer { world, lighting }
+    }
+
+    fn garden(&self) -> &Garden {
+        &self.world.garden
+    }
+
+    /// Renders one frame from `camera`.
+    pub fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Frame, SimError> {
+        camera.intrinsics.validate()?;
+        camera.pose.validate()?;
+        opts.validate()?;
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        let mut samples = vec![
+            Sample {
+                colour: [0.0; 3],
+                plant: false,
+                depth: f32::INFINITY
+            };
+            w * h
+        ];
+        let threads = opts.threads.min(h);
+        if threads <= 1 {
+            self.render_rows(camera, opts, 0, &mut samples);
+        } else {
+            let rows_per = h.div_ceil(threads);
+            std::thread::scope(|s| {
+                for (k, chunk) in samples.chunks_mut(rows_per * w).enumerate() {
+                    s.spawn(move || self.render_rows(camera, opts, k * rows_per, chunk));
+                }
+            });
+        }
+        let mut colour: Vec<[f32; 3]> = samples.iter().map(|s| s.colour).collect();
+        if let Some(m) = opts.motion {
+            colour = motion_blur(camera, &samples, &colour, m);
+        }
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        let cx = w as f32 * 0.5;
+        let cy = h as f32 * 0.5;
+        let rmax2 = cx * cx + cy * cy;
+        let seed = (opts.noise_seed ^ (opts.noise_seed >> 32)) as u32;
+        for (i, c) in colour.iter().enumerate() {
+            let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
+            let vig = 1.0 - opts.vignette * r2 * (0.6 + 0.4 * r2);
+            let lum_noise = (hash3(x as i32, y as i32, 7, seed) + hash3(x as i32, y as i32, 8, seed) - 1.0) * 1.7;
+            for (ch, &v) in c.iter().enumerate() {
+                let lin = (v * self.lighting.exposure * vig).max(0.0);
+                let toned = 1.0 - (-1.7 * lin).exp();
+                let srgb = toned.powf(1.0 / 2.2) * 255.0;
+                let chroma = (hash3(x as i32, y as i32, ch as i32, seed) - 0.5) * 1.2;
+                let n = opts.sensor_noise * (lum_noise + chroma);
+                rgb.push((srgb + n).round().clamp(0.0, 255.0) as u8);
+            }
+        }
+        if let Some(q) = opts.jpeg_quality {
+            rgb = jpeg_round_trip(&rgb, w, h, q)?;
+        }
+        Ok(Frame {
+            width: w,
+            height: h,
+            rgb,
+            mask: samples.iter().map(|s| if s.plant { 255 } else { 0 }).collect(),
+            depth: samples.iter().map(|s| s.depth).collect(),
+        })
+    }
+
+    fn render_rows(&self, camera: &Camera, opts: &RenderOptions, row0: usize, out: &mut [Sample]) {
+        let w = camera.intrinsics.width;
+        let mut shadow = self.lighting.sun_dir.map(|s| ShadowMap::new(s, camera, opts));
+        let o = camera.pose.position;
+        for (k, s) in out.iter_mut().enumerate() {
+            let (px, py) = (k % w, row0 + k / w);
+            let d = camera.pixel_ray(px, py);
+            *s = self.sample(o, d, opts.max_distance, &mut shadow);
+        }
+    }
+
+    fn sample(&self, o: Vec3, d: Vec3, max_distance: f32, shadow: &mut Option<ShadowMap>) -> Sample {
+        let g = self.garden();
+        let tg = g.terrain.intersect(o, d, max_distance);
+        let hit = self.world.trace_plants(o, d, tg.unwrap_or(max_distance));
+        let (colour, plant, depth) = match (hit, tg) {
+            (Some(h), _) => {
+                let p = o + d * h.t;
+                let light = shadow.as_mut().map_or(1.0, |m| m.light(self.world, p));
+                (self.shade_plant(h, p, d, light), true, h.t)
+            }
+            (None, Some(t)) => {
+                let p = o + d * t;
+                let light = shadow.as_mut().map_or(1.0, |m| m.light(self.world, p));
+                (self.shade_ground(p, d, light), false, t)
+            }
+            (None, None) => (self.sky(d), false, f32::INFINITY),
+        };
+        // Aerial perspective: distant things fade toward the horizon colour.
+        let fog = if depth.is_finite() { 1.0 - (-depth / 90.0).exp() } else { 0.0 };
+        Sample {
+            colour: lerp3(colour, self.lighting.sky_horizon, fog),
+            plant,
+            depth,
+        }
+    }
+
+    fn sky(&self, d: Vec3) -> [f32; 3] {
+        let l = &self.lighting;
+        let e = d.z.max(0.0).sqrt();
+        let mut c = lerp3(l.sky_horizon, l.sky_zenith, e);
+        if let Some(s) = l.sun_dir {
+            let g = d.dot(s).max(0.0).powi(64);
+            c = add(c, mul(l.sun_colour, g * 0.5));
+        }
+        mul(c, 1.6)
+    }
+
+    fn direct(&self, n: Vec3, light: f32) -> [f32; 3] {
+        match self.lighting.sun_dir {
+            Some(s) => mul(self.lighting.sun_colour, n.dot(s).max(0.0) * light),
+            None => [0.0; 3],
+        }
+    }
+
+    fn shade_ground(&self, p: Vec3, d: Vec3, light: f32) -> [f32; 3] {
+        let g = self.garden();
+        let seed = g.texture_seed;
+        let spec = &g.spec;
+        let (dy, _) = g.nearest_row(p.x, p.y);
+        let half = spec.row_spacing * 0.5;
+        let c_dist = half - dy.abs();
+        let rut = 1.0 - ((c_dist - g.rut_offset).abs() / 0.14).min(1.0);
+        // Albedo: large patches, clods, grain; ruts compacted and smoother.
+        let patches = 0.82 + 0.36 * crate::noise::fbm2(p.x * 0.6, p.y * 0.6, 3, seed);
+        let clod_n = clod_noise(p.x, p.y, seed);
+        let clod = 0.8 + 0.4 * smoothstep(0.25, 0.75, clod_n) * (1.0 - 0.6 * rut);
+        let grain = 0.9 + 0.2 * value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11);
+        let mut albedo = mul(g.soil_colour, patches * clod * grain * (1.0 - 0.1 * rut));
+        // Litter and damp soil under the canopies.
+        let under = 1.0 - smoothstep(spec.canopy_radius.0 * 0.5, spec.canopy_radius.1 * 1.1, dy.abs());
+        let litter = value2(p.x * 9.0, p.y * 9.0, seed ^ 0x1177);
+        albedo = lerp3(albedo, [0.16, 0.12, 0.08], under * (0.35 + 0.4 * litter));
+        // Stones: a few per square metre, lighter or darker than the soil.
+        let cell = 0.12;
+        let (ci, cj) = ((p.x / cell).floor() as i32, (p.y / cell).floor() as i32);
+        let mut n = g.terrain.normal(p.x, p.y);
+        if hash3(ci, cj, 11, seed) < 0.09 {
+            let sx = (ci as f32 + 0.2 + 0.6 * hash3(ci, cj, 12, seed)) * cell;
+            let sy = (cj as f32 + 0.2 + 0.6 * hash3(ci, cj, 13, seed)) * cell;
+            let sr = 0.008 + 0.022 * hash3(ci, cj, 14, seed);
+            let (ex, ey) = (p.x - sx, p.y - sy);
+            let r2 = (ex * ex + ey * ey) / (sr * sr);
+            if r2 < 1.0 {
+                let tone = 0.7 + 0.6 * hash3(ci, cj, 15, seed);
+                albedo = mul([0.5, 0.48, 0.45], tone);
+                let bulge = (1.0 - r2).sqrt();
+                n = (Vec3::new(ex / sr, ey / sr, bulge * 1.5)).normalize();
+            } else if r2 < 1.6 {
+                albedo = mul(albedo, 0.8);
+            }
+        }
+        // Clod relief: bump the normal with the clod noise's gradient.
+        let e = 0.01;
+        let gx = clod_noise(p.x + e, p.y, seed) - clod_n;
+        let gy = clod_noise(p.x, p.y + e, seed) - clod_n;
+        let bump = 2.5 * (1.0 - 0.7 * rut);
+        n = (n - Vec3::new(gx, gy, 0.0) * bump).normalize();
+        // Sky light is blocked by nearby canopies.
+        let open = smoothstep(spec.canopy_radius.0 * 0.3, spec.canopy_radius.1 * 1.9, dy.abs());
+        let ao = 0.3 + 0.7 * open;
+        let sky = mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z));
+        let _ = d;
+        modulate(albedo, add(self.direct(n, light), sky))
+    }
+
+    fn shade_plant(&self, h: Hit, p: Vec3, d: Vec3, light: f32) -> [f32; 3] {
+        let g = self.garden();
+        let seed = g.texture_seed;
+        match h.material {
+            Material::Leaf | Material::Weed => {
+                let Some(b) = g.blobs.get(h.index) else {
+                    return [0.0; 3];
+                };
+                let ns = (p - b.centre) / b.radius;
+                let (nc, ao) = match g.plants.get(b.plant) {
+                    Some(pl) => {
+                        let axis = pl.base + Vec3::new(0.0, 0.0, pl.height * 0.55);
+                        let rel = p - axis;
+                        let radial = (Vec3::new(rel.x, rel.y, 0.0).length() / pl.radius).min(1.2);
+                        let hgt = ((p.z - pl.base.z) / pl.height).clamp(0.0, 1.2);
+                        (rel.normalize(), (0.25 + 0.75 * radial).min(1.0) * (0.55 + 0.45 * hgt))
+                    }
+                    None => (Vec3::new(0.0, 0.0, 1.0), 0.8),
+                };
+                let f = 40.0;
+                let jx = value3(p.x * f, p.y * f, p.z * f, seed ^ 1) - 0.5;
+                let jy = value3(p.x * f, p.y * f, p.z * f, seed ^ 2) - 0.5;
+                let jz = value3(p.x * f, p.y * f, p.z * f, seed ^ 3) - 0.5;
+                let n = (ns * 0.45 + nc * 0.55 + Vec3::new(jx, jy, jz) * 1.6).normalize();
+                // Leaf-scale texture: bright blades, dark gaps between them.
+                let leaf = value3(p.x * 70.0, p.y * 70.0, p.z * 70.0, seed ^ 4);
+                let edge = value3(p.x * 140.0, p.y * 140.0, p.z * 140.0, seed ^ 6);
+                let tone = (0.55 + 0.8 * leaf) * if edge < 0.22 { 0.55 } else { 1.0 };
+                let albedo = mul(b.colour, tone);
+                let mut c = modulate(albedo, add(self.direct(n, light), mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z))));
+                if let Some(s) = self.lighting.sun_dir {
+                    // Back-lit leaves glow yellow-green; glossy ones catch a highlight.
+                    let back = (-n.dot(s)).max(0.0) * light * 0.3;
+                    c = add(c, modulate(mul(b.colour, back * 1.4), self.lighting.sun_colour));
+                    let r = d - n * (2.0 * d.dot(n));
+                    let spec_hl = r.dot(s).max(0.0).powi(16) * light * 0.05;
+                    c = add(c, mul(self.lighting.sun_colour, spec_hl));
+                }
+                c
+            }
+            Material::Bark => {
+                let Some(tw) = g.twigs.get(h.index) else {
+                    return [0.0; 3];
+                };
+                let ab = tw.b - tw.a;
+                let t = ((p - tw.a).dot(ab) / ab.dot(ab).max(1e-9)).clamp(0.0, 1.0);
+                let n = (p - (tw.a + ab * t)).normalize();
+                let tone = 0.75 + 0.5 * value3(p.x * 60.0, p.y * 60.0, p.z * 60.0, seed ^ 5);
+                let albedo = mul(tw.colour, tone);
+                let ao = if self.garden().spec.season == crate::garden::Season::Winter { 0.9 } else { 0.45 };
+                modulate(albedo, add(self.direct(n, light), mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z))))
+            }
+            Material::Soil => self.shade_ground(p, d, light),
+        }
+    }
+
+    /// Category of the lighting (convenience for exporters).
+    pub fn category(&self) -> Category {
+        self.lighting.category
+    }
+}
+
+/// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows.
+fn clod_noise(x: f32, y: f32, seed: u32) -> f32 {
+    let a = value2(x * 22.0, y * 22.0, seed ^ 0xC10D);
+    let b = value2((x * 0.8 + y * 0.6) * 37.0, (y * 0.8 - x * 0.6) * 37.0, seed ^ 0xC10E);
+    0.6 * a + 0.4 * b
+}
+
+/// Blurs along each pixel's image motion during the exposure (5 taps), using its depth.
+fn motion_blur(camera: &Camera, samples: &[Sample], colour: &[[f32; 3]], m: Motion) -> Vec<[f32; 3]> {
+    let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+    let at = |dt: f32| {
+        let mut c = *camera;
+        c.pose.position += m.velocity * dt;
+        c.pose.yaw += m.yaw_rate * dt;
+        c
+    };
+    let (c0, c1) = (at(-0.5 * m.exposure_s), at(0.5 * m.exposure_s));
+    let mut out = colour.to_vec();
+    for (i, s) in samples.iter().enumerate() {
+        let (px, py) = (i % w, i / w);
+        let dir = camera.pixel_ray(px, py);
+        let p = if s.depth.is_finite() { camera.pose.position + dir * s.depth } else { camera.pose.position + dir * 1.0e4 };
+        let (Some(a), Some(b)) = (c0.project(p), c1.project(p)) else {
+            continue;
+        };
+        let mut acc = [0.0f32; 3];
+        let taps = 5;
+        for k in 0..taps {
+            let t = k as f32 / (taps - 1) as f32 - 0.5;
+            let u = px as f32 + (b.0 - a.0) * t;
+            let v = py as f32 + (b.1 - a.1) * t;
+            let (ui, vi) = (u.round().clamp(0.0, (w - 1) as f32) as usize, v.round().clamp(0.0, (h - 1) as f32) as usize);
+            acc = add(acc, colour.get(vi * w + ui).copied().unwrap_or([0.0; 3]));
+        }
+        if let Some(o) = out.get_mut(i) {
+            *o = mul(acc, 1.0 / taps as f32);
+        }
+    }
+    out
+}
