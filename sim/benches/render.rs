@@ -1,0 +1,30 @@
+//! Render cost of one 416×208 frame (category 3, shadows on), single- and multi-threaded.
+use criterion::{Criterion, criterion_group, criterion_main};
+use goji_sim::dataset::FrameConfig;
+use goji_sim::lighting::Category;
+use goji_sim::render::RenderOptions;
+use goji_sim::{Intrinsics, Lighting, Renderer, Season};
+
+fn bench(c: &mut Criterion) {
+    let cfg = FrameConfig::draw(1, 1, Category::Dappled, Season::Summer);
+    let (world, camera) = cfg.build(Intrinsics::default()).expect("frame builds");
+    for cat in [Category::Dappled, Category::Cloudy] {
+        let light = Lighting::sample(cat, camera.pose.yaw, &mut goji_sim::noise::Rng::new(3));
+        let r = Renderer::new(&world, light);
+        c.bench_function(&format!("render_416x208_cat{}_1thread", cat.number()), |b| {
+            b.iter(|| r.render(&camera, &RenderOptions::default()).expect("renders"))
+        });
+        let mt = RenderOptions { threads: 2, ..RenderOptions::default() };
+        c.bench_function(&format!("render_416x208_cat{}_2threads", cat.number()), |b| {
+            b.iter(|| r.render(&camera, &mt).expect("renders"))
+        });
+    }
+    c.bench_function("garden_and_world_build", |b| b.iter(|| cfg.build(Intrinsics::default()).expect("builds")));
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);
