@@ -28,8 +28,10 @@ impl Rng {
     }
 }
 
-/// Plant likelihood per pixel (row-major) and its ideal plant mask.
-fn scene() -> (Vec<u8>, Mask) {
+/// Plant likelihood per pixel (row-major, two noisy levels), the same
+/// likelihood as a confident net gives it (85 % of pixels saturated at 0 or
+/// 255, the rest spread), and the plant mask.
+fn scene() -> (Vec<u8>, Vec<u8>, Mask) {
     let xs = [148i64, 278, 368, 407, 407, 70, 42, 87];
     let bound = |a: i64, b: i64, y: i64, y0: i64| a + ((b - a) * (y - y0) + 34) / 69;
     let corridor = |x: i64, y: i64| {
@@ -48,6 +50,7 @@ fn scene() -> (Vec<u8>, Mask) {
         blobs.push((cx, cy, r, corridor(cx, cy)));
     }
     let mut grey = vec![0u8; WIDTH * HEIGHT];
+    let mut confident = vec![0u8; WIDTH * HEIGHT];
     let mut plant = Mask::default();
     for y in 0..HEIGHT as i64 {
         for x in 0..WIDTH as i64 {
@@ -60,14 +63,22 @@ fn scene() -> (Vec<u8>, Mask) {
             plant.set(x as usize, y as usize, p);
             let noise = (rng.next() % 49) as i64 - 24;
             let base = if p { 200 } else { 45 };
-            grey[y as usize * WIDTH + x as usize] = (base + noise).clamp(0, 255) as u8;
+            let i = y as usize * WIDTH + x as usize;
+            grey[i] = (base + noise).clamp(0, 255) as u8;
+            let r = rng.next();
+            confident[i] = match (p, r % 100 < 85) {
+                (true, true) => 255,
+                (false, true) => 0,
+                (true, false) => 150 + (r >> 8) as u8 % 105,
+                (false, false) => 1 + (r >> 8) as u8 % 100,
+            };
         }
     }
-    (grey, plant)
+    (grey, confident, plant)
 }
 
 fn benches(c: &mut Criterion) {
-    let (grey, plant) = scene();
+    let (grey, confident, plant) = scene();
 
     let mut g = c.benchmark_group("otsu");
     let mut mask = Mask::default();
@@ -83,9 +94,20 @@ fn benches(c: &mut Criterion) {
             threshold(&grey, o.threshold, &mut mask)
         })
     });
+    g.bench_function("histogram_confident", |b| {
+        b.iter(|| histogram(black_box(&confident)))
+    });
+    g.bench_function("histogram+otsu+threshold_confident", |b| {
+        b.iter(|| {
+            let o = otsu(&histogram(black_box(&confident)));
+            threshold(&confident, o.threshold, &mut mask)
+        })
+    });
     g.finish();
     let o = otsu(&hist);
     assert!(o.two_peaked, "{o:?}");
+    let oc = otsu(&histogram(&confident));
+    assert!(oc.two_peaked, "{oc:?}");
 
     let mut g = c.benchmark_group("morph");
     let (mut tmp, mut out) = (Mask::default(), Mask::default());
@@ -133,7 +155,7 @@ fn benches(c: &mut Criterion) {
     let stats = paper_denoise(&plant, 8, &mut labeler, &mut tmp, &mut tmp2, &mut soil).unwrap();
     g.bench_function("edges", |b| b.iter(|| edges(black_box(&soil), &mut out)));
     g.finish();
-    eprintln!("scene: {o:?}\nscene: {stats:?}");
+    eprintln!("scene: {o:?}\nscene (confident): {oc:?}\nscene: {stats:?}");
 }
 
 criterion_group! {

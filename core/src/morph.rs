@@ -4,7 +4,10 @@
 //! The disk of radius `r` is every offset with `dx² + dy² ≤ r²` — the honest
 //! disk, not MATLAB's line-segment approximation. Outside the image counts
 //! as 0 for dilation and as 1 for erosion, so a closing never eats the image
-//! border (a plant column cut by the frame edge stays intact).
+//! border (a plant column cut by the frame edge stays intact) — the padding
+//! MATLAB's `imdilate`/`imerode` use, hence the paper's `imclose`. A side
+//! effect: the border acts like plant for the erosion, so a background gap
+//! narrower than the disk between a shape and the border is filled too.
 //!
 //! Kernel: the disk is a union of centred rectangles `[−w_k, w_k] × [−D_k, D_k]`
 //! (one per distinct half-width `w(dy) = ⌊√(r² − dy²)⌋`). For each output row
