@@ -288,7 +288,8 @@ pub fn threshold(grey: &[u8], t: u8, out: &mut Mask) -> Result<(), Error> {
         got: grey.len(),
     })?;
     let gt = GreaterThan::new(t);
-    for (y, src) in grey.chunks_exact(w).enumerate().take(h) {
+    // `max(1)`: a geometry is never 0 wide, and the compiler can now see it.
+    for (y, src) in grey.chunks_exact(w.max(1)).enumerate().take(h) {
         let row = out.row_mut(y);
         let mut chunks = src.chunks_exact(64);
         for (word, chunk) in row.iter_mut().zip(&mut chunks) {
