@@ -378,9 +378,19 @@ fn single_run(row: &[u64]) -> Option<(u16, u16)> {
 /// px (all the GA produces) take the incremental path; others fall back to
 /// [`Octagon::bounds`] per row, with clipping.
 pub fn iou(index: &SoilIndex, oct: &Octagon) -> Fitness {
+    iou_with(index, oct, None)
+}
+
+/// [`iou`] with a memo of boundary-segment sums (see [`SegmentCache`]); the
+/// cache must have been cleared since `index` was last built.
+pub(crate) fn iou_cached(index: &SoilIndex, cache: &mut SegmentCache, oct: &Octagon) -> Fitness {
+    iou_with(index, oct, Some(cache))
+}
+
+fn iou_with(index: &SoilIndex, oct: &Octagon, cache: Option<&mut SegmentCache>) -> Fitness {
     let hi = (index.geometry.width() as i32 - 1) * ONE_PX;
     let (template, inter) = if oct.x.iter().all(|&v| (0..=hi).contains(&v)) {
-        fast_sums(index, oct)
+        fast_sums(index, oct, cache)
     } else {
         clipped_sums(index, oct)
     };
@@ -388,8 +398,61 @@ pub fn iou(index: &SoilIndex, oct: &Octagon) -> Fitness {
     Fitness { inter, union }
 }
 
+/// Slots of the segment memo (a power of two).
+pub(crate) const SEG_SLOTS: usize = 1024;
+
+/// Memo of one boundary segment's row sums, for the GA.
+///
+/// Where a band's template cannot pinch (right vertex ≥ 1 px right of the
+/// left one at both of its vertex rows, so `right ≥ left + 1` on every row),
+/// its overlap with a one-run row splits into a right and a left term:
+/// `#soil[a, b) = C(b) − C(a)` with `C(x) = #soil[0, x)`, and its width into
+/// `b − a`. Each side's `(ΣC, Σx)` over the band depends on just two
+/// parameters, and GA children share most genes with their parents, so
+/// these sums are looked up by `(band, side, x_from, x_to)` rather than
+/// recomputed. Direct-mapped, 1024 slots × 16 B.
+#[derive(Clone)]
+pub(crate) struct SegmentCache {
+    keys: [u64; SEG_SLOTS],
+    sums: [(i32, i32); SEG_SLOTS],
+}
+
+impl core::fmt::Debug for SegmentCache {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let used = self.keys.iter().filter(|&&k| k != 0).count();
+        f.debug_struct("SegmentCache").field("used", &used).finish()
+    }
+}
+
+impl SegmentCache {
+    pub(crate) const fn new() -> Self {
+        SegmentCache {
+            keys: [0; SEG_SLOTS],
+            sums: [(0, 0); SEG_SLOTS],
+        }
+    }
+
+    pub(crate) fn clear(&mut self) {
+        self.keys = [0; SEG_SLOTS];
+    }
+
+    fn get_or(&mut self, key: u64, compute: impl FnOnce() -> (i32, i32)) -> (i32, i32) {
+        let slot =
+            (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - SEG_SLOTS.trailing_zeros())) as usize;
+        if let (Some(k), Some(v)) = (self.keys.get_mut(slot), self.sums.get_mut(slot)) {
+            if *k != key {
+                *k = key;
+                *v = compute();
+            }
+            *v
+        } else {
+            compute()
+        }
+    }
+}
+
 /// (template pixels, template ∩ soil) for in-image parameters.
-fn fast_sums(index: &SoilIndex, oct: &Octagon) -> (u32, u32) {
+fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCache>) -> (u32, u32) {
     let h1 = index.geometry.height() as i64 - 1;
     let c = index.recip as i64;
     let x = oct.x.map(i64::from);
@@ -405,13 +468,29 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon) -> (u32, u32) {
             let m0 = 2 * (a * h1 + t0 * (b - a)) + one * h1;
             ((m0 * c) as u64, (6 * (b - a) * c) as u64)
         };
-        let (al, sl) = start(LEFT[k]);
-        let (ar, sr) = start(RIGHT[k]);
+        let ((la, lb), (ra, rb)) = (LEFT[k], RIGHT[k]);
+        let left = start((la, lb));
+        let right = start((ra, rb));
         let starts = index.run_start.get(y0..y1).unwrap_or(&[]);
         let ends = index.run_end.get(y0..y1).unwrap_or(&[]);
-        let (t, i) = band_sums(starts, ends, (al, sl), (ar, sr));
-        template += t;
-        inter += i;
+        let separable = x[ra] - x[la] >= one && x[rb] - x[lb] >= one;
+        match cache.as_deref_mut() {
+            Some(memo) if separable => {
+                // Parameters are < 2^16 here; the tag (≥ 1) keeps keys ≠ 0.
+                let key = |side: u64, a: usize, b: usize| {
+                    ((2 * k as u64 + side + 1) << 32) | ((x[a] as u64) << 16) | x[b] as u64
+                };
+                let (cl, xl) = memo.get_or(key(0, la, lb), || side_sums(starts, ends, left, 1));
+                let (cr, xr) = memo.get_or(key(1, ra, rb), || side_sums(starts, ends, right, 0));
+                template += xr - xl;
+                inter += cr - cl;
+            }
+            _ => {
+                let (t, i) = band_sums(starts, ends, left, right);
+                template += t;
+                inter += i;
+            }
+        }
     }
     let (template, mut inter) = (template as u32, inter as u32);
     // Multi-run rows were counted as soil-free above: add their overlap.
@@ -428,19 +507,37 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon) -> (u32, u32) {
 }
 
 /// The row loop: per row two adds and two shifts for the boundaries, then
-/// the template width and its overlap with the row's soil run. Branch-free.
+/// the template width and its overlap with the row's soil run. Branch-free,
+/// in `i16` lanes (columns ≤ 1024 in the fast path) so it vectorises with
+/// the SSE2/NEON min/max the baseline targets have.
 fn band_sums(starts: &[u16], ends: &[u16], left: (u64, u64), right: (u64, u64)) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i32, 0i32);
     for (&s, &e) in starts.iter().zip(ends) {
-        let a = (al >> RECIP_SHIFT) as i32 + 1;
-        let b = (ar >> RECIP_SHIFT) as i32;
-        template += (b - a).max(0);
-        inter += (i32::from(e).min(b) - i32::from(s).max(a)).max(0);
+        let a = (al >> RECIP_SHIFT) as i16 + 1;
+        let b = (ar >> RECIP_SHIFT) as i16;
+        template += i32::from((b - a).max(0));
+        inter += i32::from(((e as i16).min(b) - (s as i16).max(a)).max(0));
         al = al.wrapping_add(sl);
         ar = ar.wrapping_add(sr);
     }
     (template, inter)
+}
+
+/// One side of a non-pinching band: `(Σ C(x), Σ x)` over its rows, with
+/// `x` the boundary column plus `plus` (1 on the left: the first template
+/// column) and `C(x) = clamp(x, s, e) − s` the soil left of `x` in a one-run
+/// row (0 in empty and multi-run rows).
+fn side_sums(starts: &[u16], ends: &[u16], edge: (u64, u64), plus: i16) -> (i32, i32) {
+    let (mut acc, step) = edge;
+    let (mut soil, mut cols) = (0i32, 0i32);
+    for (&s, &e) in starts.iter().zip(ends) {
+        let x = (acc >> RECIP_SHIFT) as i16 + plus;
+        soil += i32::from(x.max(s as i16).min(e as i16) - s as i16);
+        cols += i32::from(x);
+        acc = acc.wrapping_add(step);
+    }
+    (soil, cols)
 }
 
 /// (template pixels, template ∩ soil) for any parameters: per-row reference
@@ -707,6 +804,41 @@ mod tests {
             let ix = index_of(&m);
             let naive = (x0..x1.min(w)).filter(|&x| m.get(x, y)).count() as u32;
             prop_assert_eq!(ix.count(y, x0, x1), naive);
+        }
+    }
+
+    /// Octagons from a few column values, so boundary segments repeat and
+    /// the memo is hit; pinching bands (right ≤ left + 1 px) occur too.
+    fn arb_repeating(w: usize) -> impl Strategy<Value = Octagon> {
+        let hi = (w as i32 - 1) * ONE_PX;
+        let pick = proptest::sample::select(std::vec![
+            0,
+            1,
+            63,
+            64,
+            65,
+            hi / 3,
+            hi / 2,
+            hi / 2 + 64,
+            hi - 64,
+            hi
+        ]);
+        proptest::array::uniform8(pick).prop_map(|x| Octagon { x })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn cached_iou_equals_raster(w in 8usize..140, h in 4usize..40, seed: u64,
+                                    octs in proptest::collection::vec(arb_repeating(139), 40)) {
+            let soil = random_mask(w, h, seed);
+            let ix = index_of(&soil);
+            let mut memo = SegmentCache::new();
+            for o in &octs {
+                let o = Octagon { x: o.x.map(|v| v.min((w as i32 - 1) * ONE_PX)) };
+                prop_assert_eq!(iou_cached(&ix, &mut memo, &o), iou_by_raster(&soil, &o), "{:?}", o);
+            }
         }
     }
 
