@@ -371,12 +371,13 @@ impl Labeler {
                 "keep_min_area on a mask other than the one labelled",
             ));
         }
-        // Shortcuts: everything or nothing survives.
+        // Shortcuts: everything or nothing survives. (Reset first so no word
+        // of an earlier, larger geometry lingers past the copied ones.)
+        out.reset(geometry);
         if self.areas().all(|a| a >= min_area) {
             out.copy_from(mask);
             return Ok(());
         }
-        out.reset(geometry);
         if self.areas().all(|a| a < min_area) {
             return Ok(());
         }
@@ -676,6 +677,21 @@ mod tests {
         assert!(out.get(7, 3) && !out.get(0, 0));
         l.keep_min_area(&m, 5, &mut out).unwrap();
         assert_eq!((out.count_ones(), out.geometry()), (0, m.geometry()));
+    }
+
+    #[test]
+    fn outputs_carry_no_stale_words() {
+        // `out` held a full default frame; the small result must equal a
+        // fresh mask word for word, including the capacity past its rows.
+        let m = Mask::from_ascii("##......\n........\n......##\n......##").unwrap();
+        let mut l = Labeler::new();
+        l.label(&m).unwrap();
+        for min_area in [0, 3, 9] {
+            let mut out = Mask::default();
+            out.fill(true);
+            l.keep_min_area(&m, min_area, &mut out).unwrap();
+            assert_eq!(out, reference::keep_min_area(&m, min_area), "{min_area}");
+        }
     }
 
     #[test]
