@@ -11,15 +11,27 @@ fn bench(c: &mut Criterion) {
     for cat in [Category::Dappled, Category::Cloudy] {
         let light = Lighting::sample(cat, camera.pose.yaw, &mut goji_sim::noise::Rng::new(3));
         let r = Renderer::new(&world, light);
-        c.bench_function(&format!("render_416x208_cat{}_1thread", cat.number()), |b| {
-            b.iter(|| r.render(&camera, &RenderOptions::default()).expect("renders"))
-        });
-        let mt = RenderOptions { threads: 2, ..RenderOptions::default() };
-        c.bench_function(&format!("render_416x208_cat{}_2threads", cat.number()), |b| {
-            b.iter(|| r.render(&camera, &mt).expect("renders"))
-        });
+        c.bench_function(
+            &format!("render_416x208_cat{}_1thread", cat.number()),
+            |b| {
+                b.iter(|| {
+                    r.render(&camera, &RenderOptions::default())
+                        .expect("renders")
+                })
+            },
+        );
+        let mt = RenderOptions {
+            threads: 2,
+            ..RenderOptions::default()
+        };
+        c.bench_function(
+            &format!("render_416x208_cat{}_2threads", cat.number()),
+            |b| b.iter(|| r.render(&camera, &mt).expect("renders")),
+        );
     }
-    c.bench_function("garden_and_world_build", |b| b.iter(|| cfg.build(Intrinsics::default()).expect("builds")));
+    c.bench_function("garden_and_world_build", |b| {
+        b.iter(|| cfg.build(Intrinsics::default()).expect("builds"))
+    });
 }
 
 criterion_group! {

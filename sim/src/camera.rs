@@ -34,13 +34,21 @@ impl Intrinsics {
         if self.width < 8 || self.width > goji_core::MAX_WIDTH {
             return Err(SimError::spec(
                 "width",
-                format!("must be in [8, {}], got {}", goji_core::MAX_WIDTH, self.width),
+                format!(
+                    "must be in [8, {}], got {}",
+                    goji_core::MAX_WIDTH,
+                    self.width
+                ),
             ));
         }
         if self.height < 8 || self.height > goji_core::MAX_HEIGHT {
             return Err(SimError::spec(
                 "height",
-                format!("must be in [8, {}], got {}", goji_core::MAX_HEIGHT, self.height),
+                format!(
+                    "must be in [8, {}], got {}",
+                    goji_core::MAX_HEIGHT,
+                    self.height
+                ),
             ));
         }
         check_range("hfov_deg", self.hfov_deg, 10.0, 150.0)
@@ -53,7 +61,9 @@ impl Intrinsics {
 
     /// Vertical field of view in degrees.
     pub fn vfov_deg(&self) -> f32 {
-        2.0 * ((self.height as f32 * 0.5) / self.focal()).atan().to_degrees()
+        2.0 * ((self.height as f32 * 0.5) / self.focal())
+            .atan()
+            .to_degrees()
     }
 }
 
@@ -199,7 +209,10 @@ mod tests {
                     let dir = c.unproject(uf, vf);
                     let p = c.pose.position + dir * 3.7;
                     let (pu, pv) = c.project(p).unwrap();
-                    assert!((pu - uf).abs() < 1e-2 && (pv - vf).abs() < 1e-2, "{u},{v} -> {pu},{pv}");
+                    assert!(
+                        (pu - uf).abs() < 1e-2 && (pv - vf).abs() < 1e-2,
+                        "{u},{v} -> {pu},{pv}"
+                    );
                     if let Some(g) = c.ground_point(uf, vf, 0.0) {
                         assert!(g.z.abs() < 1e-4);
                         let (gu, gv) = c.project(g).unwrap();
@@ -232,10 +245,22 @@ mod tests {
     #[test]
     fn bad_intrinsics_are_rejected() {
         let bad = [
-            Intrinsics { width: 0, ..Intrinsics::default() },
-            Intrinsics { height: 100_000, ..Intrinsics::default() },
-            Intrinsics { hfov_deg: f32::NAN, ..Intrinsics::default() },
-            Intrinsics { hfov_deg: 179.0, ..Intrinsics::default() },
+            Intrinsics {
+                width: 0,
+                ..Intrinsics::default()
+            },
+            Intrinsics {
+                height: 100_000,
+                ..Intrinsics::default()
+            },
+            Intrinsics {
+                hfov_deg: f32::NAN,
+                ..Intrinsics::default()
+            },
+            Intrinsics {
+                hfov_deg: 179.0,
+                ..Intrinsics::default()
+            },
         ];
         for b in bad {
             let e = b.validate().unwrap_err();

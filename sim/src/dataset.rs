@@ -218,7 +218,10 @@ pub fn render_frame(config: &FrameConfig, spec: &DatasetSpec) -> Result<Exported
     let pts = centre_line(&world.garden, &camera, &rows);
     let line = LineJson {
         rows: rows.to_vec(),
-        cols: pts.iter().map(|p| (p.col * 100.0).round() / 100.0).collect(),
+        cols: pts
+            .iter()
+            .map(|p| (p.col * 100.0).round() / 100.0)
+            .collect(),
         visible: pts.iter().map(|p| p.visible).collect(),
     };
     let pose = PoseJson {
@@ -243,17 +246,27 @@ pub fn render_frame(config: &FrameConfig, spec: &DatasetSpec) -> Result<Exported
 pub fn plan(spec: &DatasetSpec) -> Result<Vec<FrameConfig>, SimError> {
     spec.intrinsics.validate()?;
     if spec.threads == 0 || spec.threads > 256 {
-        return Err(SimError::spec("threads", format!("must be in [1, 256], got {}", spec.threads)));
+        return Err(SimError::spec(
+            "threads",
+            format!("must be in [1, 256], got {}", spec.threads),
+        ));
     }
     let n = if spec.paper_split { 120 } else { spec.n };
     if n == 0 || n > 9999 {
-        return Err(SimError::spec("n", format!("must be in [1, 9999], got {n}")));
+        return Err(SimError::spec(
+            "n",
+            format!("must be in [1, 9999], got {n}"),
+        ));
     }
     Ok((1..=n)
         .map(|i| {
             let cat = if spec.paper_split {
                 // 1–100: 25 per category in blocks; 101–120: 5 per category.
-                let k = if i <= 100 { (i - 1) / 25 } else { (i - 101) / 5 };
+                let k = if i <= 100 {
+                    (i - 1) / 25
+                } else {
+                    (i - 101) / 5
+                };
                 Category::ALL[k.min(3)]
             } else {
                 match spec.category {
@@ -267,7 +280,11 @@ pub fn plan(spec: &DatasetSpec) -> Result<Vec<FrameConfig>, SimError> {
 }
 
 /// Writes a whole dataset to `dir`; `progress` is called once per finished frame.
-pub fn write_dataset(dir: &Path, spec: &DatasetSpec, progress: &(dyn Fn() + Sync)) -> Result<usize, SimError> {
+pub fn write_dataset(
+    dir: &Path,
+    spec: &DatasetSpec,
+    progress: &(dyn Fn() + Sync),
+) -> Result<usize, SimError> {
     let configs = plan(spec)?;
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
         path: dir.to_path_buf(),
@@ -285,13 +302,22 @@ pub fn write_dataset(dir: &Path, spec: &DatasetSpec, progress: &(dyn Fn() + Sync
             let e = render_frame(cfg, spec)?;
             let stem = format!("{:04}", cfg.number);
             write_file(&dir.join(format!("{stem}.png")), &e.frame.png_bytes()?)?;
-            write_file(&dir.join(format!("{stem}.mask.png")), &e.frame.mask_png_bytes()?)?;
-            write_file(&dir.join(format!("{stem}.line.json")), e.line_json.as_bytes())?;
-            write_file(&dir.join(format!("{stem}.pose.json")), e.pose_json.as_bytes())?;
-            if i < 16 {
-                if let Ok(mut s) = sheet.lock() {
-                    s.push((i, e.frame));
-                }
+            write_file(
+                &dir.join(format!("{stem}.mask.png")),
+                &e.frame.mask_png_bytes()?,
+            )?;
+            write_file(
+                &dir.join(format!("{stem}.line.json")),
+                e.line_json.as_bytes(),
+            )?;
+            write_file(
+                &dir.join(format!("{stem}.pose.json")),
+                e.pose_json.as_bytes(),
+            )?;
+            if i < 16
+                && let Ok(mut s) = sheet.lock()
+            {
+                s.push((i, e.frame));
             }
             progress();
         }
@@ -300,14 +326,18 @@ pub fn write_dataset(dir: &Path, spec: &DatasetSpec, progress: &(dyn Fn() + Sync
         let handles: Vec<_> = (0..threads).map(|_| s.spawn(run)).collect();
         handles
             .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(SimError::Json("worker thread panicked".into()))))
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(SimError::Json("worker thread panicked".into())))
+            })
             .collect()
     });
     for r in results {
         r?;
     }
     if spec.paper_split {
-        let names = |r: std::ops::RangeInclusive<usize>| r.map(|i| format!("{i:04}")).collect::<Vec<_>>();
+        let names =
+            |r: std::ops::RangeInclusive<usize>| r.map(|i| format!("{i:04}")).collect::<Vec<_>>();
         let split = serde_json::json!({
             "train": names(1..=100),
             "test": names(101..=120),
@@ -325,7 +355,10 @@ pub fn write_dataset(dir: &Path, spec: &DatasetSpec, progress: &(dyn Fn() + Sync
 /// A grid of frames at half size (2×2 box filter), `cols` per row, as PNG bytes.
 pub fn contact_sheet(frames: &[Frame], cols: usize) -> Result<Vec<u8>, SimError> {
     let Some(first) = frames.first() else {
-        return Err(SimError::spec("frames", "contact sheet needs at least one frame"));
+        return Err(SimError::spec(
+            "frames",
+            "contact sheet needs at least one frame",
+        ));
     };
     let (tw, th) = (first.width / 2, first.height / 2);
     let cols = cols.clamp(1, frames.len());
@@ -338,7 +371,10 @@ pub fn contact_sheet(frames: &[Frame], cols: usize) -> Result<Vec<u8>, SimError>
             for x in 0..tw.min(f.width / 2) {
                 for c in 0..3 {
                     let px = |dx: usize, dy: usize| {
-                        f.rgb.get(((2 * y + dy) * f.width + 2 * x + dx) * 3 + c).copied().unwrap_or(0) as u32
+                        f.rgb
+                            .get(((2 * y + dy) * f.width + 2 * x + dx) * 3 + c)
+                            .copied()
+                            .unwrap_or(0) as u32
                     };
                     let v = (px(0, 0) + px(1, 0) + px(0, 1) + px(1, 1) + 2) / 4;
                     if let Some(o) = out.get_mut(((oy + y) * w + ox + x) * 3 + c) {

@@ -62,12 +62,23 @@ impl std::error::Error for SimError {
 }
 
 /// Checks that `value` is finite and inside `[lo, hi]`; the error names the field and the range.
-pub(crate) fn check_range(field: &'static str, value: f32, lo: f32, hi: f32) -> Result<(), SimError> {
+pub(crate) fn check_range(
+    field: &'static str,
+    value: f32,
+    lo: f32,
+    hi: f32,
+) -> Result<(), SimError> {
     if !value.is_finite() {
-        return Err(SimError::spec(field, format!("must be a finite number, got {value}")));
+        return Err(SimError::spec(
+            field,
+            format!("must be a finite number, got {value}"),
+        ));
     }
     if value < lo || value > hi {
-        return Err(SimError::spec(field, format!("must be in [{lo}, {hi}], got {value}")));
+        return Err(SimError::spec(
+            field,
+            format!("must be in [{lo}, {hi}], got {value}"),
+        ));
     }
     Ok(())
 }

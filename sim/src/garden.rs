@@ -105,15 +105,28 @@ impl GardenSpec {
     /// Rejects specs that cannot make a sensible garden, naming the field.
     pub fn validate(&self) -> Result<(), SimError> {
         if self.rows < 2 || self.rows > 16 {
-            return Err(SimError::spec("rows", format!("must be in [2, 16], got {}", self.rows)));
+            return Err(SimError::spec(
+                "rows",
+                format!("must be in [2, 16], got {}", self.rows),
+            ));
         }
         check_range("row_spacing", self.row_spacing, 1.0, 10.0)?;
         check_range("plant_spacing", self.plant_spacing, 0.3, 10.0)?;
         check_range("row_length", self.row_length, 2.0, 500.0)?;
         check_range("canopy_height.min", self.canopy_height.0, 0.3, 3.0)?;
-        check_range("canopy_height.max", self.canopy_height.1, self.canopy_height.0, 3.0)?;
+        check_range(
+            "canopy_height.max",
+            self.canopy_height.1,
+            self.canopy_height.0,
+            3.0,
+        )?;
         check_range("canopy_radius.min", self.canopy_radius.0, 0.1, 2.0)?;
-        check_range("canopy_radius.max", self.canopy_radius.1, self.canopy_radius.0, 2.0)?;
+        check_range(
+            "canopy_radius.max",
+            self.canopy_radius.1,
+            self.canopy_radius.0,
+            2.0,
+        )?;
         if self.canopy_radius.1 * 2.0 > self.row_spacing * 0.9 {
             return Err(SimError::spec(
                 "canopy_radius.max",
@@ -126,7 +139,12 @@ impl GardenSpec {
         check_range("gap_probability", self.gap_probability, 0.0, 0.9)?;
         check_range("weed_density", self.weed_density, 0.0, 50.0)?;
         check_range("ground_roughness", self.ground_roughness, 0.0, 0.2)?;
-        check_range("bare_patch_probability", self.bare_patch_probability, 0.0, 1.0)?;
+        check_range(
+            "bare_patch_probability",
+            self.bare_patch_probability,
+            0.0,
+            1.0,
+        )?;
         match self.curve {
             RowCurve::Straight => {}
             RowCurve::Arc { radius } => {
@@ -137,7 +155,10 @@ impl GardenSpec {
                     ));
                 }
                 if self.row_length > radius.abs() * 1.2 {
-                    return Err(SimError::spec("curve.radius", "arc too tight for the row length"));
+                    return Err(SimError::spec(
+                        "curve.radius",
+                        "arc too tight for the row length",
+                    ));
                 }
             }
             RowCurve::SCurve {
@@ -148,7 +169,10 @@ impl GardenSpec {
                 check_range("curve.wavelength", wavelength, 10.0, 1000.0)?;
                 // Keep the slope mild so rows stay parallel in Y.
                 if amplitude * std::f32::consts::TAU / wavelength > 0.35 {
-                    return Err(SimError::spec("curve", "S-curve too steep (max slope 0.35)"));
+                    return Err(SimError::spec(
+                        "curve",
+                        "S-curve too steep (max slope 0.35)",
+                    ));
                 }
             }
         }
@@ -244,7 +268,12 @@ impl Terrain {
         let gy = ((y - self.y0) / self.cell).clamp(0.0, (self.ny - 1) as f32 - 1e-3);
         let (i, j) = (gx as usize, gy as usize);
         let (fx, fy) = (gx - i as f32, gy - j as f32);
-        let (h00, h10, h01, h11) = (self.h(i, j), self.h(i + 1, j), self.h(i, j + 1), self.h(i + 1, j + 1));
+        let (h00, h10, h01, h11) = (
+            self.h(i, j),
+            self.h(i + 1, j),
+            self.h(i, j + 1),
+            self.h(i + 1, j + 1),
+        );
         if fx >= fy {
             h00 + fx * (h10 - h00) + fy * (h11 - h10)
         } else {
@@ -299,7 +328,11 @@ pub struct Garden {
 }
 
 fn mix(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
-    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
+    [
+        a[0] + (b[0] - a[0]) * t,
+        a[1] + (b[1] - a[1]) * t,
+        a[2] + (b[2] - a[2]) * t,
+    ]
 }
 
 fn jitter(c: [f32; 3], rng: &mut Rng, amount: f32) -> [f32; 3] {
@@ -322,7 +355,11 @@ impl Garden {
             let yellow = [0.52, 0.43, 0.24];
             let grey = [0.42, 0.39, 0.32];
             let t = rng.f32();
-            let c = if t < 0.5 { mix(base, yellow, t * 2.0) } else { mix(base, grey, (t - 0.5) * 2.0) };
+            let c = if t < 0.5 {
+                mix(base, yellow, t * 2.0)
+            } else {
+                mix(base, grey, (t - 0.5) * 2.0)
+            };
             jitter(c, &mut rng, 0.12)
         };
         let mut g = Garden {
@@ -404,7 +441,9 @@ impl Garden {
     /// Signed lateral distance from (x, y) to the nearest row centre line, and that row.
     pub fn nearest_row(&self, x: f32, y: f32) -> (f32, usize) {
         let rel = y - self.row_y(0, x);
-        let k = (rel / self.spec.row_spacing).round().clamp(0.0, (self.spec.rows - 1) as f32);
+        let k = (rel / self.spec.row_spacing)
+            .round()
+            .clamp(0.0, (self.spec.rows - 1) as f32);
         let row = k as usize;
         (y - self.row_y(row, x), row)
     }
@@ -503,7 +542,12 @@ impl Garden {
         } else {
             jitter([0.16, 0.12, 0.08], r, 0.1)
         };
-        let trunk_top = base + Vec3::new(r.range(-0.05, 0.05), r.range(-0.05, 0.05), height * r.range(0.18, 0.28));
+        let trunk_top = base
+            + Vec3::new(
+                r.range(-0.05, 0.05),
+                r.range(-0.05, 0.05),
+                height * r.range(0.18, 0.28),
+            );
         self.twigs.push(Twig {
             a: base - Vec3::new(0.0, 0.0, 0.05),
             b: trunk_top,
@@ -515,7 +559,11 @@ impl Garden {
         let bare = r.chance(spec.bare_patch_probability).then(|| {
             let a = r.range(0.0, std::f32::consts::TAU);
             let c = base
-                + Vec3::new(a.cos() * radius * 0.6, a.sin() * radius * 0.8, height * r.range(0.35, 0.7));
+                + Vec3::new(
+                    a.cos() * radius * 0.6,
+                    a.sin() * radius * 0.8,
+                    height * r.range(0.35, 0.7),
+                );
             (c, r.range(0.2, 0.4))
         });
         let gap = r.range(0.3, 0.45);
@@ -526,11 +574,17 @@ impl Garden {
             let long = r.chance(0.25);
             let reach = radius * r.range(0.8, 1.0) * if long { 1.15 } else { 1.0 };
             let peak = height * r.range(0.75, 1.0);
-            let tip_z = height * if long { r.range(0.02, 0.12) } else { r.range(0.04, 0.3) };
+            let tip_z = height
+                * if long {
+                    r.range(0.02, 0.12)
+                } else {
+                    r.range(0.04, 0.3)
+                };
             let p0 = trunk_top + Vec3::new(0.0, 0.0, r.range(-0.05, 0.1));
             let p1 = base + dir * (reach * 0.4) + Vec3::new(0.0, 0.0, peak * 1.15);
             let p2 = base + dir * reach + Vec3::new(r.range(-0.1, 0.1), r.range(-0.1, 0.1), tip_z);
-            let bez = |t: f32| p0 * ((1.0 - t) * (1.0 - t)) + p1 * (2.0 * t * (1.0 - t)) + p2 * (t * t);
+            let bez =
+                |t: f32| p0 * ((1.0 - t) * (1.0 - t)) + p1 * (2.0 * t * (1.0 - t)) + p2 * (t * t);
             let segs = 6;
             for s in 0..segs {
                 let (t0, t1) = (s as f32 / segs as f32, (s + 1) as f32 / segs as f32);
@@ -546,7 +600,9 @@ impl Garden {
                     for _ in 0..2 {
                         let a = bez(r.range(t0, t1));
                         let len = r.range(0.12, 0.35);
-                        let d = Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.2, 0.3)).normalize();
+                        let d =
+                            Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.2, 0.3))
+                                .normalize();
                         self.twigs.push(Twig {
                             a,
                             b: a + d * len,
@@ -563,7 +619,11 @@ impl Garden {
             let mut t = r.range(0.05, 0.15);
             while t < 1.0 {
                 let p = bez(t)
-                    + Vec3::new(r.range(-0.07, 0.07), r.range(-0.07, 0.07), r.range(-0.12, 0.03));
+                    + Vec3::new(
+                        r.range(-0.07, 0.07),
+                        r.range(-0.07, 0.07),
+                        r.range(-0.12, 0.03),
+                    );
                 let rad = r.range(0.04, 0.08) * (1.0 - 0.3 * t);
                 self.push_leaf(plant, p, rad, gap, bare, r);
                 t += r.range(0.035, 0.06);
@@ -577,7 +637,11 @@ impl Garden {
             self.blobs.push(Blob {
                 centre: core,
                 radius: core_r,
-                colour: [leaf_colour[0] * 0.7, leaf_colour[1] * 0.7, leaf_colour[2] * 0.7],
+                colour: [
+                    leaf_colour[0] * 0.7,
+                    leaf_colour[1] * 0.7,
+                    leaf_colour[2] * 0.7,
+                ],
                 gap: 0.12,
                 plant,
             });
@@ -585,11 +649,19 @@ impl Garden {
             for k in [-1.0f32, 0.0, 1.0] {
                 let lobe_r = radius * r.range(0.5, 0.62);
                 let c = base
-                    + Vec3::new(k * plant_spacing * 0.3, r.range(-0.08, 0.08), lobe_r * r.range(0.55, 0.8));
+                    + Vec3::new(
+                        k * plant_spacing * 0.3,
+                        r.range(-0.08, 0.08),
+                        lobe_r * r.range(0.55, 0.8),
+                    );
                 self.blobs.push(Blob {
                     centre: c,
                     radius: lobe_r,
-                    colour: [leaf_colour[0] * 0.8, leaf_colour[1] * 0.8, leaf_colour[2] * 0.8],
+                    colour: [
+                        leaf_colour[0] * 0.8,
+                        leaf_colour[1] * 0.8,
+                        leaf_colour[2] * 0.8,
+                    ],
                     gap: 0.2,
                     plant,
                 });
@@ -617,13 +689,24 @@ impl Garden {
         }
     }
 
-    fn push_leaf(&mut self, plant: usize, p: Vec3, rad: f32, gap: f32, bare: Option<(Vec3, f32)>, r: &mut Rng) {
-        if let Some((c, br)) = bare {
-            if (p - c).length() < br {
-                return;
-            }
+    fn push_leaf(
+        &mut self,
+        plant: usize,
+        p: Vec3,
+        rad: f32,
+        gap: f32,
+        bare: Option<(Vec3, f32)>,
+        r: &mut Rng,
+    ) {
+        if let Some((c, br)) = bare
+            && (p - c).length() < br
+        {
+            return;
         }
-        let base = self.plants.get(plant).map_or([0.1, 0.2, 0.05], |pl| pl.leaf_colour);
+        let base = self
+            .plants
+            .get(plant)
+            .map_or([0.1, 0.2, 0.05], |pl| pl.leaf_colour);
         let colour = jitter(base, r, 0.15);
         self.blobs.push(Blob {
             centre: p,
@@ -641,13 +724,18 @@ impl Garden {
         for _ in 0..n {
             let x = rng.range(-2.0, spec.row_length + 2.0);
             let k = rng.below((spec.rows - 1) as u64) as usize;
-            let y = 0.5 * (self.row_y(k, x) + self.row_y(k + 1, x)) + rng.range(-0.5, 0.5) * spec.row_spacing;
+            let y = 0.5 * (self.row_y(k, x) + self.row_y(k + 1, x))
+                + rng.range(-0.5, 0.5) * spec.row_spacing;
             let (dy, _) = self.nearest_row(x, y);
             if dy.abs() < spec.canopy_radius.0 * 0.5 {
                 continue;
             }
             let green = jitter(
-                [rng.range(0.06, 0.14), rng.range(0.16, 0.26), rng.range(0.03, 0.07)],
+                [
+                    rng.range(0.06, 0.14),
+                    rng.range(0.16, 0.26),
+                    rng.range(0.03, 0.07),
+                ],
                 rng,
                 0.15,
             );
@@ -688,14 +776,56 @@ mod tests {
     #[test]
     fn bad_specs_are_rejected_with_the_field_named() {
         let cases: Vec<(GardenSpec, &str)> = vec![
-            (GardenSpec { rows: 0, ..GardenSpec::default() }, "rows"),
-            (GardenSpec { row_spacing: -3.0, ..GardenSpec::default() }, "row_spacing"),
-            (GardenSpec { plant_spacing: f32::NAN, ..GardenSpec::default() }, "plant_spacing"),
-            (GardenSpec { row_length: 1e9, ..GardenSpec::default() }, "row_length"),
-            (GardenSpec { canopy_radius: (0.6, 1.9), ..GardenSpec::default() }, "canopy_radius.max"),
-            (GardenSpec { curve: RowCurve::Arc { radius: 3.0 }, ..GardenSpec::default() }, "curve.radius"),
             (
-                GardenSpec { curve: RowCurve::SCurve { amplitude: 5.0, wavelength: 10.0 }, ..GardenSpec::default() },
+                GardenSpec {
+                    rows: 0,
+                    ..GardenSpec::default()
+                },
+                "rows",
+            ),
+            (
+                GardenSpec {
+                    row_spacing: -3.0,
+                    ..GardenSpec::default()
+                },
+                "row_spacing",
+            ),
+            (
+                GardenSpec {
+                    plant_spacing: f32::NAN,
+                    ..GardenSpec::default()
+                },
+                "plant_spacing",
+            ),
+            (
+                GardenSpec {
+                    row_length: 1e9,
+                    ..GardenSpec::default()
+                },
+                "row_length",
+            ),
+            (
+                GardenSpec {
+                    canopy_radius: (0.6, 1.9),
+                    ..GardenSpec::default()
+                },
+                "canopy_radius.max",
+            ),
+            (
+                GardenSpec {
+                    curve: RowCurve::Arc { radius: 3.0 },
+                    ..GardenSpec::default()
+                },
+                "curve.radius",
+            ),
+            (
+                GardenSpec {
+                    curve: RowCurve::SCurve {
+                        amplitude: 5.0,
+                        wavelength: 10.0,
+                    },
+                    ..GardenSpec::default()
+                },
                 "curve",
             ),
         ];
@@ -709,7 +839,14 @@ mod tests {
 
     #[test]
     fn corridor_centre_is_between_the_middle_rows() {
-        let g = Garden::generate(&GardenSpec { curve: RowCurve::Arc { radius: 60.0 }, ..GardenSpec::default() }, 2).unwrap();
+        let g = Garden::generate(
+            &GardenSpec {
+                curve: RowCurve::Arc { radius: 60.0 },
+                ..GardenSpec::default()
+            },
+            2,
+        )
+        .unwrap();
         for x in [0.0f32, 5.0, 12.0] {
             let c = g.corridor_centre(x);
             let l = g.row_y(g.corridor_left_row(), x);
@@ -721,7 +858,14 @@ mod tests {
 
     #[test]
     fn terrain_intersection_lands_on_the_surface() {
-        let g = Garden::generate(&GardenSpec { ground_roughness: 0.08, ..GardenSpec::default() }, 3).unwrap();
+        let g = Garden::generate(
+            &GardenSpec {
+                ground_roughness: 0.08,
+                ..GardenSpec::default()
+            },
+            3,
+        )
+        .unwrap();
         let o = Vec3::new(2.0, 0.1, 0.6);
         for k in 0..20 {
             let d = Vec3::new(1.0, 0.05 * k as f32 - 0.5, -0.2 - 0.05 * k as f32).normalize();

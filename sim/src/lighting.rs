@@ -25,7 +25,10 @@ impl Category {
             2 => Ok(Category::Bright),
             3 => Ok(Category::Dappled),
             4 => Ok(Category::Cloudy),
-            _ => Err(SimError::spec("category", format!("must be 1, 2, 3 or 4, got {n}"))),
+            _ => Err(SimError::spec(
+                "category",
+                format!("must be 1, 2, 3 or 4, got {n}"),
+            )),
         }
     }
 
@@ -35,7 +38,12 @@ impl Category {
     }
 
     /// All four, in order.
-    pub const ALL: [Category; 4] = [Category::LowSun, Category::Bright, Category::Dappled, Category::Cloudy];
+    pub const ALL: [Category; 4] = [
+        Category::LowSun,
+        Category::Bright,
+        Category::Dappled,
+        Category::Cloudy,
+    ];
 }
 
 /// Sun and sky for one frame. Colours are linear RGB radiance scales.

@@ -70,16 +70,22 @@ impl RenderOptions {
     pub fn validate(&self) -> Result<(), SimError> {
         use crate::error::check_range;
         if self.threads == 0 || self.threads > 256 {
-            return Err(SimError::spec("threads", format!("must be in [1, 256], got {}", self.threads)));
+            return Err(SimError::spec(
+                "threads",
+                format!("must be in [1, 256], got {}", self.threads),
+            ));
         }
         check_range("sensor_noise", self.sensor_noise, 0.0, 64.0)?;
         check_range("vignette", self.vignette, 0.0, 1.0)?;
         check_range("max_distance", self.max_distance, 1.0, 1000.0)?;
         check_range("shadow_texel", self.shadow_texel, 0.005, 1.0)?;
-        if let Some(q) = self.jpeg_quality {
-            if !(1..=100).contains(&q) {
-                return Err(SimError::spec("jpeg_quality", format!("must be in [1, 100], got {q}")));
-            }
+        if let Some(q) = self.jpeg_quality
+            && !(1..=100).contains(&q)
+        {
+            return Err(SimError::spec(
+                "jpeg_quality",
+                format!("must be in [1, 100], got {q}"),
+            ));
         }
         if let Some(m) = self.motion {
             check_range("motion.exposure_s", m.exposure_s, 0.0, 1.0)?;
@@ -131,12 +137,22 @@ impl Frame {
 
     /// PNG bytes of the RGB image.
     pub fn png_bytes(&self) -> Result<Vec<u8>, SimError> {
-        encode_png(&self.rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
+        encode_png(
+            &self.rgb,
+            self.width,
+            self.height,
+            image::ExtendedColorType::Rgb8,
+        )
     }
 
     /// PNG bytes of the mask (8-bit grey).
     pub fn mask_png_bytes(&self) -> Result<Vec<u8>, SimError> {
-        encode_png(&self.mask, self.width, self.height, image::ExtendedColorType::L8)
+        encode_png(
+            &self.mask,
+            self.width,
+            self.height,
+            image::ExtendedColorType::L8,
+        )
     }
 
     /// Writes the RGB image as PNG.
@@ -202,7 +218,11 @@ const SHADOW_BIAS: f32 = 0.05;
 
 impl ShadowMap {
     fn new(sun: Vec3, camera: &Camera, opts: &RenderOptions) -> ShadowMap {
-        let helper = if sun.z.abs() < 0.9 { Vec3::new(0.0, 0.0, 1.0) } else { Vec3::new(1.0, 0.0, 0.0) };
+        let helper = if sun.z.abs() < 0.9 {
+            Vec3::new(0.0, 0.0, 1.0)
+        } else {
+            Vec3::new(1.0, 0.0, 0.0)
+        };
         let su = sun.cross(helper).normalize();
         let sv = sun.cross(su).normalize();
         let p = camera.pose.position;
@@ -258,7 +278,9 @@ impl ShadowMap {
         let b = self.b0 + (j as f32 + 0.5) * self.texel;
         let o = self.q + self.su * a + self.sv * b;
         let max_t = (o.z + 0.3) / self.sun.z.max(0.05);
-        let d = world.trace_plants(o, -self.sun, max_t).map_or(f32::INFINITY, |h: Hit| h.t);
+        let d = world
+            .trace_plants(o, -self.sun, max_t)
+            .map_or(f32::INFINITY, |h: Hit| h.t);
         if let Some(slot) = self.depth.get_mut(k) {
             *slot = d;
         }
@@ -277,7 +299,11 @@ impl ShadowMap {
         let (i, j) = (a as usize, b as usize);
         let (fa, fb) = (a - i as f32, b - j as f32);
         let mut lit = |ii: usize, jj: usize| -> f32 {
-            if self.occluder(world, ii, jj) < depth_p - SHADOW_BIAS { 0.0 } else { 1.0 }
+            if self.occluder(world, ii, jj) < depth_p - SHADOW_BIAS {
+                0.0
+            } else {
+                1.0
+            }
         };
         let l00 = lit(i, j);
         let l10 = lit(i + 1, j);
@@ -369,7 +395,9 @@ impl<'w> Renderer<'w> {
             let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
             let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
             let vig = 1.0 - opts.vignette * r2 * (0.6 + 0.4 * r2);
-            let lum_noise = (hash3(x as i32, y as i32, 7, seed) + hash3(x as i32, y as i32, 8, seed) - 1.0) * 1.7;
+            let lum_noise =
+                (hash3(x as i32, y as i32, 7, seed) + hash3(x as i32, y as i32, 8, seed) - 1.0)
+                    * 1.7;
             for (ch, &v) in c.iter().enumerate() {
                 let lin = (v * self.lighting.exposure * vig).max(0.0);
                 let toned = 1.0 - (-1.7 * lin).exp();
@@ -386,14 +414,20 @@ impl<'w> Renderer<'w> {
             width: w,
             height: h,
             rgb,
-            mask: samples.iter().map(|s| if s.plant { 255 } else { 0 }).collect(),
+            mask: samples
+                .iter()
+                .map(|s| if s.plant { 255 } else { 0 })
+                .collect(),
             depth: samples.iter().map(|s| s.depth).collect(),
         })
     }
 
     fn render_rows(&self, camera: &Camera, opts: &RenderOptions, row0: usize, out: &mut [Sample]) {
         let w = camera.intrinsics.width;
-        let mut shadow = self.lighting.sun_dir.map(|s| ShadowMap::new(s, camera, opts));
+        let mut shadow = self
+            .lighting
+            .sun_dir
+            .map(|s| ShadowMap::new(s, camera, opts));
         let o = camera.pose.position;
         for (k, s) in out.iter_mut().enumerate() {
             let (px, py) = (k % w, row0 + k / w);
@@ -402,7 +436,13 @@ impl<'w> Renderer<'w> {
         }
     }
 
-    fn sample(&self, o: Vec3, d: Vec3, max_distance: f32, shadow: &mut Option<ShadowMap>) -> Sample {
+    fn sample(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        max_distance: f32,
+        shadow: &mut Option<ShadowMap>,
+    ) -> Sample {
         let g = self.garden();
         let tg = g.terrain.intersect(o, d, max_distance);
         let hit = self.world.trace_plants(o, d, tg.unwrap_or(max_distance));
@@ -420,7 +460,11 @@ impl<'w> Renderer<'w> {
             (None, None) => (self.sky(d), false, f32::INFINITY),
         };
         // Aerial perspective: distant things fade toward the horizon colour.
-        let fog = if depth.is_finite() { 1.0 - (-depth / 90.0).exp() } else { 0.0 };
+        let fog = if depth.is_finite() {
+            1.0 - (-depth / 90.0).exp()
+        } else {
+            0.0
+        };
         Sample {
             colour: lerp3(colour, self.lighting.sky_horizon, fog),
             plant,
@@ -461,7 +505,12 @@ impl<'w> Renderer<'w> {
         let grain = 0.9 + 0.2 * value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11);
         let mut albedo = mul(g.soil_colour, patches * clod * grain * (1.0 - 0.1 * rut));
         // Litter and damp soil under the canopies.
-        let under = 1.0 - smoothstep(spec.canopy_radius.0 * 0.5, spec.canopy_radius.1 * 1.1, dy.abs());
+        let under = 1.0
+            - smoothstep(
+                spec.canopy_radius.0 * 0.5,
+                spec.canopy_radius.1 * 1.1,
+                dy.abs(),
+            );
         let litter = value2(p.x * 9.0, p.y * 9.0, seed ^ 0x1177);
         albedo = lerp3(albedo, [0.16, 0.12, 0.08], under * (0.35 + 0.4 * litter));
         // Stones: a few per square metre, lighter or darker than the soil.
@@ -490,7 +539,11 @@ impl<'w> Renderer<'w> {
         let bump = 2.5 * (1.0 - 0.7 * rut);
         n = (n - Vec3::new(gx, gy, 0.0) * bump).normalize();
         // Sky light is blocked by nearby canopies.
-        let open = smoothstep(spec.canopy_radius.0 * 0.3, spec.canopy_radius.1 * 1.9, dy.abs());
+        let open = smoothstep(
+            spec.canopy_radius.0 * 0.3,
+            spec.canopy_radius.1 * 1.9,
+            dy.abs(),
+        );
         let ao = 0.3 + 0.7 * open;
         let sky = mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z));
         let _ = d;
@@ -512,7 +565,10 @@ impl<'w> Renderer<'w> {
                         let rel = p - axis;
                         let radial = (Vec3::new(rel.x, rel.y, 0.0).length() / pl.radius).min(1.2);
                         let hgt = ((p.z - pl.base.z) / pl.height).clamp(0.0, 1.2);
-                        (rel.normalize(), (0.25 + 0.75 * radial).min(1.0) * (0.55 + 0.45 * hgt))
+                        (
+                            rel.normalize(),
+                            (0.25 + 0.75 * radial).min(1.0) * (0.55 + 0.45 * hgt),
+                        )
                     }
                     None => (Vec3::new(0.0, 0.0, 1.0), 0.8),
                 };
@@ -526,11 +582,20 @@ impl<'w> Renderer<'w> {
                 let edge = value3(p.x * 140.0, p.y * 140.0, p.z * 140.0, seed ^ 6);
                 let tone = (0.55 + 0.8 * leaf) * if edge < 0.22 { 0.55 } else { 1.0 };
                 let albedo = mul(b.colour, tone);
-                let mut c = modulate(albedo, add(self.direct(n, light), mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z))));
+                let mut c = modulate(
+                    albedo,
+                    add(
+                        self.direct(n, light),
+                        mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z)),
+                    ),
+                );
                 if let Some(s) = self.lighting.sun_dir {
                     // Back-lit leaves glow yellow-green; glossy ones catch a highlight.
                     let back = (-n.dot(s)).max(0.0) * light * 0.3;
-                    c = add(c, modulate(mul(b.colour, back * 1.4), self.lighting.sun_colour));
+                    c = add(
+                        c,
+                        modulate(mul(b.colour, back * 1.4), self.lighting.sun_colour),
+                    );
                     let r = d - n * (2.0 * d.dot(n));
                     let spec_hl = r.dot(s).max(0.0).powi(16) * light * 0.05;
                     c = add(c, mul(self.lighting.sun_colour, spec_hl));
@@ -546,8 +611,18 @@ impl<'w> Renderer<'w> {
                 let n = (p - (tw.a + ab * t)).normalize();
                 let tone = 0.75 + 0.5 * value3(p.x * 60.0, p.y * 60.0, p.z * 60.0, seed ^ 5);
                 let albedo = mul(tw.colour, tone);
-                let ao = if self.garden().spec.season == crate::garden::Season::Winter { 0.9 } else { 0.45 };
-                modulate(albedo, add(self.direct(n, light), mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z))))
+                let ao = if self.garden().spec.season == crate::garden::Season::Winter {
+                    0.9
+                } else {
+                    0.45
+                };
+                modulate(
+                    albedo,
+                    add(
+                        self.direct(n, light),
+                        mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z)),
+                    ),
+                )
             }
             Material::Soil => self.shade_ground(p, d, light),
         }
@@ -562,12 +637,21 @@ impl<'w> Renderer<'w> {
 /// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows.
 fn clod_noise(x: f32, y: f32, seed: u32) -> f32 {
     let a = value2(x * 22.0, y * 22.0, seed ^ 0xC10D);
-    let b = value2((x * 0.8 + y * 0.6) * 37.0, (y * 0.8 - x * 0.6) * 37.0, seed ^ 0xC10E);
+    let b = value2(
+        (x * 0.8 + y * 0.6) * 37.0,
+        (y * 0.8 - x * 0.6) * 37.0,
+        seed ^ 0xC10E,
+    );
     0.6 * a + 0.4 * b
 }
 
 /// Blurs along each pixel's image motion during the exposure (5 taps), using its depth.
-fn motion_blur(camera: &Camera, samples: &[Sample], colour: &[[f32; 3]], m: Motion) -> Vec<[f32; 3]> {
+fn motion_blur(
+    camera: &Camera,
+    samples: &[Sample],
+    colour: &[[f32; 3]],
+    m: Motion,
+) -> Vec<[f32; 3]> {
     let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
     let at = |dt: f32| {
         let mut c = *camera;
@@ -580,7 +664,11 @@ fn motion_blur(camera: &Camera, samples: &[Sample], colour: &[[f32; 3]], m: Moti
     for (i, s) in samples.iter().enumerate() {
         let (px, py) = (i % w, i / w);
         let dir = camera.pixel_ray(px, py);
-        let p = if s.depth.is_finite() { camera.pose.position + dir * s.depth } else { camera.pose.position + dir * 1.0e4 };
+        let p = if s.depth.is_finite() {
+            camera.pose.position + dir * s.depth
+        } else {
+            camera.pose.position + dir * 1.0e4
+        };
         let (Some(a), Some(b)) = (c0.project(p), c1.project(p)) else {
             continue;
         };
@@ -590,7 +678,10 @@ fn motion_blur(camera: &Camera, samples: &[Sample], colour: &[[f32; 3]], m: Moti
             let t = k as f32 / (taps - 1) as f32 - 0.5;
             let u = px as f32 + (b.0 - a.0) * t;
             let v = py as f32 + (b.1 - a.1) * t;
-            let (ui, vi) = (u.round().clamp(0.0, (w - 1) as f32) as usize, v.round().clamp(0.0, (h - 1) as f32) as usize);
+            let (ui, vi) = (
+                u.round().clamp(0.0, (w - 1) as f32) as usize,
+                v.round().clamp(0.0, (h - 1) as f32) as usize,
+            );
             acc = add(acc, colour.get(vi * w + ui).copied().unwrap_or([0.0; 3]));
         }
         if let Some(o) = out.get_mut(i) {

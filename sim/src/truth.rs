@@ -50,8 +50,11 @@ pub fn centre_line(garden: &Garden, camera: &Camera, rows: &[usize]) -> Vec<Line
                     prev = None;
                     continue;
                 };
-                if let Some((s0, v0)) = prev {
-                    if (v0 - target) * (v - target) <= 0.0 && v0 != v {
+                if let Some((s0, v0)) = prev
+                    && (v0 - target) * (v - target) <= 0.0
+                    && v0 != v
+                {
+                    {
                         let (mut lo, mut hi) = (s0, s);
                         for _ in 0..40 {
                             let mid = 0.5 * (lo + hi);
@@ -90,7 +93,11 @@ pub fn centre_line(garden: &Garden, camera: &Camera, rows: &[usize]) -> Vec<Line
 /// Fills invisible points from the line through the nearest two visible ones (or the one, as a
 /// vertical line; or the image centre if none is visible).
 fn extrapolate(points: &mut [LinePoint]) {
-    let vis: Vec<(f32, f32)> = points.iter().filter(|p| p.visible).map(|p| (p.row as f32, p.col)).collect();
+    let vis: Vec<(f32, f32)> = points
+        .iter()
+        .filter(|p| p.visible)
+        .map(|p| (p.row as f32, p.col))
+        .collect();
     for p in points.iter_mut().filter(|p| !p.visible) {
         let r = p.row as f32;
         p.col = match vis.len() {
@@ -166,7 +173,14 @@ mod tests {
 
     #[test]
     fn straight_row_centred_camera_gives_a_centred_vertical_line() {
-        let g = Garden::generate(&GardenSpec { ground_roughness: 0.0, ..GardenSpec::default() }, 1).unwrap();
+        let g = Garden::generate(
+            &GardenSpec {
+                ground_roughness: 0.0,
+                ..GardenSpec::default()
+            },
+            1,
+        )
+        .unwrap();
         let c0 = g.corridor_centre(5.0);
         let cam = Camera::new(
             Intrinsics::default(),

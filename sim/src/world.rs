@@ -76,7 +76,11 @@ impl World {
             for i in 0..t.nx {
                 let x = t.x0 + i as f32 * t.cell;
                 let y = t.y0 + j as f32 * t.cell;
-                verts.push(Vec3::new(x, y, t.heights.get(j * t.nx + i).copied().unwrap_or(0.0)));
+                verts.push(Vec3::new(
+                    x,
+                    y,
+                    t.heights.get(j * t.nx + i).copied().unwrap_or(0.0),
+                ));
             }
         }
         let mut tris = Vec::with_capacity((t.nx - 1) * (t.ny - 1) * 2);
@@ -94,19 +98,29 @@ impl World {
         let ground_builder = match ColliderBuilder::trimesh(verts, tris) {
             Ok(b) => b,
             // The grid always has ≥ 2×2 vertices, so this cannot happen; fall back to a slab.
-            Err(_) => ColliderBuilder::cuboid(1.0e3, 1.0e3, 0.1).translation(Vec3::new(0.0, 0.0, -0.1)),
+            Err(_) => {
+                ColliderBuilder::cuboid(1.0e3, 1.0e3, 0.1).translation(Vec3::new(0.0, 0.0, -0.1))
+            }
         };
-        let ground = physics.insert_collider(ground_builder.user_data(tag(Material::Soil, 0)), None);
+        let ground =
+            physics.insert_collider(ground_builder.user_data(tag(Material::Soil, 0)), None);
         for (i, b) in garden.blobs.iter().enumerate() {
-            let m = if b.plant == usize::MAX { Material::Weed } else { Material::Leaf };
+            let m = if b.plant == usize::MAX {
+                Material::Weed
+            } else {
+                Material::Leaf
+            };
             physics.insert_collider(
-                ColliderBuilder::ball(b.radius).translation(b.centre).user_data(tag(m, i)),
+                ColliderBuilder::ball(b.radius)
+                    .translation(b.centre)
+                    .user_data(tag(m, i)),
                 None,
             );
         }
         for (i, tw) in garden.twigs.iter().enumerate() {
             physics.insert_collider(
-                ColliderBuilder::capsule_from_endpoints(tw.a, tw.b, tw.radius).user_data(tag(Material::Bark, i)),
+                ColliderBuilder::capsule_from_endpoints(tw.a, tw.b, tw.radius)
+                    .user_data(tag(Material::Bark, i)),
                 None,
             );
         }
@@ -130,12 +144,19 @@ impl World {
         for skip in 0..=MAX_GAP_SKIPS {
             let ray = Ray::new(origin + dir * start, dir);
             let (handle, toi) = qp.cast_ray(&ray, max_t - start, true)?;
-            let data = self.physics.colliders.get(handle).map_or(0, |c| c.user_data);
+            let data = self
+                .physics
+                .colliders
+                .get(handle)
+                .map_or(0, |c| c.user_data);
             let (material, index) = untag(data);
             let t = start + toi;
-            if matches!(material, Material::Leaf | Material::Weed) && skip < MAX_GAP_SKIPS {
-                if let Some(b) = self.garden.blobs.get(index) {
-                    let p = origin + dir * t;
+            if matches!(material, Material::Leaf | Material::Weed)
+                && skip < MAX_GAP_SKIPS
+                && let Some(b) = self.garden.blobs.get(index)
+            {
+                let p = origin + dir * t;
+                {
                     if is_gap(p, b.gap, seed) {
                         // Continue from where the ray leaves this ball.
                         let oc = origin - b.centre;
@@ -160,7 +181,11 @@ impl World {
     pub fn cast(&self, origin: Vec3, dir: Vec3, max_t: f32) -> Option<Hit> {
         let qp = self.physics.query_pipeline();
         let (handle, t) = qp.cast_ray(&Ray::new(origin, dir), max_t, true)?;
-        let data = self.physics.colliders.get(handle).map_or(0, |c| c.user_data);
+        let data = self
+            .physics
+            .colliders
+            .get(handle)
+            .map_or(0, |c| c.user_data);
         let (material, index) = untag(data);
         Some(Hit { t, material, index })
     }
@@ -173,14 +198,24 @@ mod tests {
 
     #[test]
     fn rays_hit_plants_and_ground_with_the_right_tags() {
-        let g = Garden::generate(&GardenSpec { gap_probability: 0.0, ..GardenSpec::default() }, 4).unwrap();
+        let g = Garden::generate(
+            &GardenSpec {
+                gap_probability: 0.0,
+                ..GardenSpec::default()
+            },
+            4,
+        )
+        .unwrap();
         let p = g.plants[10].clone();
         let w = World::new(g);
         // Straight down from above a plant's crown: a leaf or a branch.
         let top = p.base + Vec3::new(0.0, 0.0, 3.0);
         let down = Vec3::new(0.0, 0.0, -1.0);
         let hit = w.cast(top, down, 10.0).unwrap();
-        assert!(matches!(hit.material, Material::Leaf | Material::Bark), "{hit:?}");
+        assert!(
+            matches!(hit.material, Material::Leaf | Material::Bark),
+            "{hit:?}"
+        );
         // Down the middle of the corridor: the ground collider agrees with the terrain height.
         let c = w.garden.corridor_centre(7.3);
         let hit = w.cast(c + Vec3::new(0.0, 0.0, 2.0), down, 10.0).unwrap();

@@ -1,7 +1,9 @@
 //! End-to-end checks on rendered frames: determinism, truth line vs mask, plausible plant fraction,
 //! bad specs. Few frames, so the suite stays fast.
 
-use goji_sim::dataset::{CategoryChoice, DatasetSpec, FrameConfig, plan, render_frame, write_dataset};
+use goji_sim::dataset::{
+    CategoryChoice, DatasetSpec, FrameConfig, plan, render_frame, write_dataset,
+};
 use goji_sim::lighting::Category;
 use goji_sim::render::RenderOptions;
 use goji_sim::truth::{centre_line, vertex_rows};
@@ -19,12 +21,28 @@ fn same_seed_same_bytes_and_threads_do_not_matter() {
     let r = Renderer::new(&world, light);
     let one = r.render(&camera, &RenderOptions::default()).unwrap();
     let again = r.render(&camera, &RenderOptions::default()).unwrap();
-    let multi = r.render(&camera, &RenderOptions { threads: 3, ..RenderOptions::default() }).unwrap();
+    let multi = r
+        .render(
+            &camera,
+            &RenderOptions {
+                threads: 3,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
     assert_eq!(one.png_bytes().unwrap(), again.png_bytes().unwrap());
     assert_eq!(one.rgb, multi.rgb);
     assert_eq!(one.mask, multi.mask);
     // A different noise seed changes the pixels but not the mask.
-    let other = r.render(&camera, &RenderOptions { noise_seed: 9, ..RenderOptions::default() }).unwrap();
+    let other = r
+        .render(
+            &camera,
+            &RenderOptions {
+                noise_seed: 9,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap();
     assert_ne!(one.rgb, other.rgb);
     assert_eq!(one.mask, other.mask);
 }
@@ -33,10 +51,25 @@ fn same_seed_same_bytes_and_threads_do_not_matter() {
 fn dataset_twice_gives_identical_files() {
     let base = std::env::temp_dir().join(format!("goji-sim-test-{}", std::process::id()));
     let (a, b) = (base.join("a"), base.join("b"));
-    let s = DatasetSpec { n: 2, seed: 4, ..spec() };
+    let s = DatasetSpec {
+        n: 2,
+        seed: 4,
+        ..spec()
+    };
     write_dataset(&a, &s, &|| {}).unwrap();
-    write_dataset(&b, &DatasetSpec { threads: 2, ..s.clone() }, &|| {}).unwrap();
-    let mut names: Vec<_> = std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name()).collect();
+    write_dataset(
+        &b,
+        &DatasetSpec {
+            threads: 2,
+            ..s.clone()
+        },
+        &|| {},
+    )
+    .unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(&a)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     names.sort();
     assert_eq!(names.len(), 2 * 4 + 1, "{names:?}");
     for n in names {
@@ -61,7 +94,10 @@ fn truth_line_lies_on_soil_and_plant_fraction_is_plausible() {
             let e = render_frame(&cfg, &spec()).unwrap();
             let f = &e.frame;
             let pf = f.plant_fraction();
-            assert!((0.12..0.85).contains(&pf), "category {cat:?} frame {k}: plant fraction {pf}");
+            assert!(
+                (0.12..0.85).contains(&pf),
+                "category {cat:?} frame {k}: plant fraction {pf}"
+            );
             let (_, camera) = cfg.build(Intrinsics::default()).unwrap();
             let garden = goji_sim::Garden::generate(&cfg.garden, cfg.garden_seed).unwrap();
             for p in centre_line(&garden, &camera, &vertex_rows(f.height)) {
@@ -84,9 +120,24 @@ fn truth_line_lies_on_soil_and_plant_fraction_is_plausible() {
 fn bad_specs_give_clear_errors() {
     let cases = [
         DatasetSpec { n: 0, ..spec() },
-        DatasetSpec { threads: 0, ..spec() },
-        DatasetSpec { intrinsics: Intrinsics { width: 100_000, ..Intrinsics::default() }, ..spec() },
-        DatasetSpec { intrinsics: Intrinsics { hfov_deg: f32::NAN, ..Intrinsics::default() }, ..spec() },
+        DatasetSpec {
+            threads: 0,
+            ..spec()
+        },
+        DatasetSpec {
+            intrinsics: Intrinsics {
+                width: 100_000,
+                ..Intrinsics::default()
+            },
+            ..spec()
+        },
+        DatasetSpec {
+            intrinsics: Intrinsics {
+                hfov_deg: f32::NAN,
+                ..Intrinsics::default()
+            },
+            ..spec()
+        },
     ];
     for c in cases {
         let e = plan(&c).unwrap_err();
@@ -94,13 +145,22 @@ fn bad_specs_give_clear_errors() {
         assert!(e.to_string().starts_with("invalid spec: "), "{e}");
     }
     assert!(Category::from_number(5).is_err());
-    let ok = plan(&DatasetSpec { paper_split: true, category: CategoryChoice::Mixed, ..spec() }).unwrap();
+    let ok = plan(&DatasetSpec {
+        paper_split: true,
+        category: CategoryChoice::Mixed,
+        ..spec()
+    })
+    .unwrap();
     assert_eq!(ok.len(), 120);
-    let count = |r: std::ops::Range<usize>, c: Category| ok[r].iter().filter(|f| f.category == c).count();
+    let count =
+        |r: std::ops::Range<usize>, c: Category| ok[r].iter().filter(|f| f.category == c).count();
     for c in Category::ALL {
         assert_eq!(count(0..100, c), 25);
         assert_eq!(count(100..120, c), 5);
     }
-    let bad = RenderOptions { threads: 0, ..RenderOptions::default() };
+    let bad = RenderOptions {
+        threads: 0,
+        ..RenderOptions::default()
+    };
     assert!(bad.validate().is_err());
 }

@@ -2,8 +2,8 @@
 
 use goji_sim::SimError;
 use goji_sim::dataset::{CategoryChoice, DatasetSpec, write_dataset};
-use goji_sim::lighting::Category;
 use goji_sim::garden::Season;
+use goji_sim::lighting::Category;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -40,13 +40,21 @@ pub fn run(a: Args) -> Result<(), SimError> {
     let category = match a.category.as_str() {
         "mixed" => CategoryChoice::Mixed,
         s => CategoryChoice::One(Category::from_number(s.parse::<u8>().map_err(|_| {
-            SimError::spec("category", format!("must be 1, 2, 3, 4 or mixed, got {s:?}"))
+            SimError::spec(
+                "category",
+                format!("must be 1, 2, 3, 4 or mixed, got {s:?}"),
+            )
         })?)?),
     };
     let season = match a.season.as_str() {
         "summer" => Season::Summer,
         "winter" => Season::Winter,
-        s => return Err(SimError::spec("season", format!("must be summer or winter, got {s:?}"))),
+        s => {
+            return Err(SimError::spec(
+                "season",
+                format!("must be summer or winter, got {s:?}"),
+            ));
+        }
     };
     let spec = DatasetSpec {
         n: a.n,
