@@ -4,8 +4,10 @@
 //! The frame is drawn procedurally: the soil corridor of the paper's image
 //! 101 (its fitted octagon, narrowing toward the top between two plant
 //! columns), weeds on the soil, bare holes in the columns and 0.3 %
-//! salt-and-pepper noise; the grey image puts plant near 200 and soil near
-//! 45 with ±24 noise, as a trained net's output would look.
+//! salt-and-pepper noise. Two grey images: plant near 200 and soil near 45
+//! with ±24 noise in every pixel (the worst case for the histogram: no two
+//! neighbours alike), and a "confident net" image, saturated at 0/255 inside
+//! regions with mid greys on boundaries and 3 % sprinkled pixels.
 //!
 //! Run: `cargo bench -p goji-core --bench masks`.
 
@@ -29,8 +31,7 @@ impl Rng {
 }
 
 /// Plant likelihood per pixel (row-major, two noisy levels), the same
-/// likelihood as a confident net gives it (85 % of pixels saturated at 0 or
-/// 255, the rest spread), and the plant mask.
+/// likelihood as a confident net gives it (see below), and the plant mask.
 fn scene() -> (Vec<u8>, Vec<u8>, Mask) {
     let xs = [148i64, 278, 368, 407, 407, 70, 42, 87];
     let bound = |a: i64, b: i64, y: i64, y0: i64| a + ((b - a) * (y - y0) + 34) / 69;
@@ -65,12 +66,29 @@ fn scene() -> (Vec<u8>, Vec<u8>, Mask) {
             let base = if p { 200 } else { 45 };
             let i = y as usize * WIDTH + x as usize;
             grey[i] = (base + noise).clamp(0, 255) as u8;
+        }
+    }
+    // A confident net: saturated inside regions, unsure (mid greys) on the
+    // plant/soil boundaries, 3 % unsure pixels sprinkled anywhere.
+    for y in 0..HEIGHT {
+        for x in 0..WIDTH {
+            let p = plant.get(x, y);
+            let boundary = [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .any(|&(dx, dy)| {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    let inside =
+                        (0..WIDTH as i64).contains(&nx) && (0..HEIGHT as i64).contains(&ny);
+                    inside && plant.get(nx as usize, ny as usize) != p
+                });
             let r = rng.next();
-            confident[i] = match (p, r % 100 < 85) {
-                (true, true) => 255,
-                (false, true) => 0,
-                (true, false) => 150 + (r >> 8) as u8 % 105,
-                (false, false) => 1 + (r >> 8) as u8 % 100,
+            confident[y * WIDTH + x] = if boundary || r % 100 < 3 {
+                let mid = if p { 170 } else { 80 };
+                (mid + (r >> 8) % 61) as u8 - 30
+            } else if p {
+                255
+            } else {
+                0
             };
         }
     }

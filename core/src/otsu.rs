@@ -227,37 +227,52 @@ pub fn otsu(hist: &[u32; 256]) -> Otsu {
     }
 }
 
-/// Triangular smoothing `Σ (SMOOTH_HALF + 1 − |d|) · h[i + d]` over the
-/// bins in `lo..=hi` only, so one class's mass never leaks into the other's
-/// mode; the triangle (not a box) gives a spike a unique maximum at itself.
-fn smoothed(h: &[u64; 256], i: usize, lo: usize, hi: usize) -> u64 {
-    let from = i.saturating_sub(SMOOTH_HALF).max(lo);
-    let to = (i + SMOOTH_HALF).min(hi);
-    (from..=to)
-        .map(|j| {
-            let weight = (SMOOTH_HALF + 1 - i.abs_diff(j)) as u64;
-            weight * h.get(j).copied().unwrap_or(0)
-        })
-        .sum()
+/// Triangular smoothing `Σ (SMOOTH_HALF + 1 − |d|) · h[i + d]` of the bins
+/// in `lo..=hi` only (so one class's mass never leaks into the other's
+/// mode), for every bin; the triangle, unlike a box, gives a spike a unique
+/// maximum at itself. Computed as two 5-bin box sums (box ∗ box = the
+/// 1‑2‑3‑4‑5‑4‑3‑2‑1 triangle), about 10 additions per bin.
+fn triangle(h: &[u64; 256], lo: usize, hi: usize) -> [u64; 256] {
+    const PAD: usize = SMOOTH_HALF;
+    let mut a = [0u64; 256 + 2 * PAD];
+    if let Some(dst) = a.get_mut(PAD..PAD + 256) {
+        for (j, (d, &v)) in dst.iter_mut().zip(h).enumerate() {
+            if (lo..=hi).contains(&j) {
+                *d = v;
+            }
+        }
+    }
+    // b[k] = a[k−2] + … + a[k+2] (indices shifted by PAD).
+    let mut b = [0u64; 256 + 2 * PAD];
+    if let Some(dst) = b.get_mut(2..2 + 256 + 4) {
+        for (d, w) in dst.iter_mut().zip(a.windows(5)) {
+            *d = w.iter().sum();
+        }
+    }
+    let mut out = [0u64; 256];
+    for (d, w) in out.iter_mut().zip(b.get(2..).unwrap_or(&[]).windows(5)) {
+        *d = w.iter().sum();
+    }
+    out
 }
 
 /// The modes of the smoothed histogram on each side of `t` and the depth
 /// of the valley between them (see [`Otsu::valley_q16`]).
 fn modes(h: &[u64; 256], t: u8) -> (u8, u8, u32) {
     let t = usize::from(t);
-    let argmax = |lo: usize, hi: usize| -> (usize, u64) {
+    // First (lowest) maximum of `v` over `lo..=hi`.
+    let argmax = |v: &[u64; 256], lo: usize, hi: usize| -> (usize, u64) {
         let mut best = (lo, 0u64);
-        for i in lo..=hi {
-            let v = smoothed(h, i, lo, hi);
-            if v > best.1 {
-                best = (i, v);
+        for (i, &x) in v.iter().enumerate().take(hi + 1).skip(lo) {
+            if x > best.1 {
+                best = (i, x);
             }
         }
         best
     };
-    let (lo_i, lo_v) = argmax(0, t);
+    let (lo_i, lo_v) = argmax(&triangle(h, 0, t), 0, t);
     let (hi_i, hi_v) = if t < 255 {
-        argmax(t + 1, 255)
+        argmax(&triangle(h, t + 1, 255), t + 1, 255)
     } else {
         (255, 0)
     };
@@ -267,9 +282,11 @@ fn modes(h: &[u64; 256], t: u8) -> (u8, u8, u32) {
     } else {
         // Between the modes the smoothing spans both classes: a valley is
         // a dip in the whole histogram.
-        let valley = (lo_i..=hi_i)
-            .map(|i| smoothed(h, i, 0, 255))
-            .min()
+        let whole = triangle(h, 0, 255);
+        let valley = whole
+            .get(lo_i..=hi_i)
+            .and_then(|v| v.iter().min())
+            .copied()
             .unwrap_or(0);
         ((u128::from(valley) << 16) / u128::from(peak)).min(1 << 16) as u32
     };
@@ -596,6 +613,35 @@ mod tests {
         );
         assert_eq!(mul_wide(3, 5), (0, 15));
         assert_eq!(mul_wide(1 << 100, 1 << 40), (1 << 12, 0));
+    }
+
+    #[test]
+    fn triangle_is_the_direct_weighted_sum() {
+        let mut h = [0u64; 256];
+        for (i, v) in noise(256, 9).into_iter().enumerate() {
+            h[i] = u64::from(v) * 1000 + i as u64;
+        }
+        for (lo, hi) in [
+            (0, 255),
+            (0, 0),
+            (0, 3),
+            (5, 200),
+            (250, 255),
+            (255, 255),
+            (40, 41),
+        ] {
+            let fast = triangle(&h, lo, hi);
+            for (i, &f) in fast.iter().enumerate() {
+                let mut want = 0;
+                for j in lo..=hi {
+                    let d = i.abs_diff(j);
+                    if d <= SMOOTH_HALF {
+                        want += (SMOOTH_HALF + 1 - d) as u64 * h[j];
+                    }
+                }
+                assert_eq!(f, want, "bin {i} of {lo}..={hi}");
+            }
+        }
     }
 
     #[test]
