@@ -633,10 +633,10 @@ mod tests {
             let fast = triangle(&h, lo, hi);
             for (i, &f) in fast.iter().enumerate() {
                 let mut want = 0;
-                for j in lo..=hi {
+                for (j, &c) in h.iter().enumerate().take(hi + 1).skip(lo) {
                     let d = i.abs_diff(j);
                     if d <= SMOOTH_HALF {
-                        want += (SMOOTH_HALF + 1 - d) as u64 * h[j];
+                        want += (SMOOTH_HALF + 1 - d) as u64 * c;
                     }
                 }
                 assert_eq!(f, want, "bin {i} of {lo}..={hi}");
