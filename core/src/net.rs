@@ -30,7 +30,7 @@
 //! (hand-set) and random nets built in the tests.
 
 use crate::weights::{BIAS_LANE, HIDDEN, INPUTS, LANES, Weights};
-use crate::{Error, FrameView};
+use crate::{Error, FrameView, MAX_WIDTH};
 
 /// Fractional bits of the hidden table's index beyond `1/255`: the table
 /// step in `z` is `1 / (255·2^SIG_STEP_BITS)`.
@@ -99,25 +99,21 @@ pub fn segment(
     let grey = grey
         .get_mut(..needed)
         .ok_or(Error::BufferTooSmall { needed, got })?;
+    let kernel = Kernel::new(weights);
     match sub {
         Subsample::Full => {
             for (y, out) in grey.chunks_exact_mut(w).enumerate() {
-                let rows = window(frame, y);
-                let mut x = input_vector();
-                for (px, o) in out.iter_mut().enumerate() {
-                    gather(&rows, px, w, &mut x);
-                    *o = eval(weights, &x);
-                }
+                kernel.row(&window(frame, y), w, 1, out);
             }
         }
         Subsample::Half => {
+            let mut samples = [0u8; MAX_WIDTH.div_ceil(2)];
+            let samples = samples.get_mut(..w.div_ceil(2)).unwrap_or(&mut []);
             for (y2, pair) in grey.chunks_mut(2 * w).enumerate() {
-                let rows = window(frame, 2 * y2);
+                kernel.row(&window(frame, 2 * y2), w, 2, samples);
                 let (top, bottom) = pair.split_at_mut(w.min(pair.len()));
-                let mut x = input_vector();
-                for (x2, block) in top.chunks_mut(2).enumerate() {
-                    gather(&rows, 2 * x2, w, &mut x);
-                    block.fill(eval(weights, &x));
+                for (block, &v) in top.chunks_mut(2).zip(samples.iter()) {
+                    block.fill(v);
                 }
                 if bottom.len() == top.len() {
                     bottom.copy_from_slice(top);
@@ -126,6 +122,95 @@ pub fn segment(
         }
     }
     Ok(())
+}
+
+/// Lane of a [`Kernel`] input vector that carries the sigmoid index's
+/// rounding offset (a zero lane of the padded layout, so it costs nothing).
+const ROUND_LANE: usize = BIAS_LANE + 1;
+
+/// The net prepared for a frame. Same integers as [`eval`] (the reference),
+/// arranged for speed: inputs stay bytes (`u8×i16→i32` dot products over 32
+/// lanes, which LLVM turns into `pmaddwd` on x86; the M7 does the same with
+/// `UXTB16` + `SMLAD`), and the index rounding `+2^(drop-1)` rides in
+/// [`ROUND_LANE`] as `2^k · 2^(drop-1-k)`, exactly.
+struct Kernel {
+    w1: [[i16; LANES]; HIDDEN],
+    w2: [i16; HIDDEN],
+    /// Input byte for [`ROUND_LANE`].
+    round_input: u8,
+    b2: i64,
+    drop: u32,
+    shift2: u8,
+}
+
+impl Kernel {
+    fn new(weights: &Weights) -> Kernel {
+        let drop = u32::from(weights.shift1).saturating_sub(SIG_STEP_BITS);
+        // 2^(drop-1) = 2^k · 2^(drop-1-k), k <= 7 (u8 input), drop-1-k <= 14
+        // (i16 weight): fine for drop <= 22, and shift1 <= 20 gives drop <= 19.
+        let (round_input, round_weight) = match drop.checked_sub(1) {
+            None => (0u8, 0i16),
+            Some(e) => {
+                let k = e.min(7);
+                (1u8 << k, 1i16 << (e - k).min(14))
+            }
+        };
+        let mut w1 = weights.w1;
+        for row in &mut w1 {
+            if let Some(r) = row.get_mut(ROUND_LANE) {
+                *r = round_weight;
+            }
+        }
+        Kernel {
+            w1,
+            w2: weights.w2,
+            round_input,
+            b2: i64::from(weights.b2) << 15,
+            drop,
+            shift2: weights.shift2,
+        }
+    }
+
+    /// An input vector with the constant lanes set.
+    fn inputs(&self) -> [u8; LANES] {
+        let mut x = [0u8; LANES];
+        if let Some(b) = x.get_mut(BIAS_LANE) {
+            *b = 255;
+        }
+        if let Some(r) = x.get_mut(ROUND_LANE) {
+            *r = self.round_input;
+        }
+        x
+    }
+
+    /// Grey values of one row at columns `0, step, 2·step, …` into `out`
+    /// (`out.len()` samples), from the 3-row window of a `w`-pixel row.
+    fn row(&self, rows: &[&[u8]; 3], w: usize, step: usize, out: &mut [u8]) {
+        let mut x = self.inputs();
+        for (i, o) in out.iter_mut().enumerate() {
+            gather(rows, step * i, w, &mut x);
+            *o = self.pixel(&x);
+        }
+    }
+
+    // Not inlined: inlined into `row`, LLVM scalarises the input array and
+    // loses the vector dot products.
+    #[inline(never)]
+    fn pixel(&self, x: &[u8; LANES]) -> u8 {
+        let mut acc2 = self.b2;
+        for (row, &w2) in self.w1.iter().zip(&self.w2) {
+            // |sum| < 2^28 + 2^21: no overflow.
+            let a = row
+                .iter()
+                .zip(x)
+                .map(|(&w, &b)| i32::from(w) * i32::from(b))
+                .fold(0i32, i32::wrapping_add);
+            let i = (a >> self.drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
+            let h = SIGMOID_Q15.get(i as usize).copied().unwrap_or(0);
+            acc2 += i64::from(w2) * i64::from(h);
+        }
+        grey(acc2, self.shift2)
+    }
 }
 
 /// Rows `y-1, y, y+1` with the frame's top and bottom rows replicated.
@@ -149,15 +234,13 @@ fn input_vector() -> [i16; LANES] {
 /// Fills lanes 0..27 of `x` with pixel `px`'s neighbourhood from a 3-row
 /// window of a frame `w` pixels wide (same order as [`neighbourhood`]).
 #[inline(always)]
-fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [i16; LANES]) {
+fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [u8; LANES]) {
     if px >= 1 && px + 1 < w {
         // Interior: each row's three pixels are 9 contiguous bytes.
         let start = 3 * (px - 1);
         for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
             if let Some(src) = row.get(start..start + 9) {
-                for (d, &s) in lanes.iter_mut().zip(src) {
-                    *d = i16::from(s);
-                }
+                lanes.copy_from_slice(src);
             }
         }
     } else {
@@ -165,9 +248,7 @@ fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [i16; LANES]) {
         for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
             for (pix, &c) in lanes.chunks_exact_mut(3).zip(&cols) {
                 if let Some(src) = row.get(3 * c..3 * c + 3) {
-                    for (d, &s) in pix.iter_mut().zip(src) {
-                        *d = i16::from(s);
-                    }
+                    pix.copy_from_slice(src);
                 }
             }
         }
