@@ -188,10 +188,11 @@ impl Fitness {
     }
 }
 
-/// Fractional bits of the boundary reciprocal. Exact because every
-/// numerator M (< 2^27: `2·65472·511 + 64·511`) times the divisor
-/// D = 128·(H−1) (< 2^16) stays below 2^44 (Lemire, Kaser & Kurz 2019,
-/// "Faster remainder by direct computation", Thm. 1), and M·c < 2^63.
+/// Fractional bits of the boundary reciprocal. A boundary is
+/// `floor(M / D)` with `D = 128·(H−1)` and `M < 2^27` (`2·65472·511 +
+/// 64·511`); with `c = ceil(2^44 / D)`, `floor(M·c / 2^44)` is exact because
+/// `M·D < 2^44` (Lemire, Kaser & Kurz 2019, "Faster remainder by direct
+/// computation", Thm. 1), and `M·c < 2^63`.
 const RECIP_SHIFT: u32 = 44;
 
 /// Rows of `MAX_HEIGHT` as bits of `u64` words (multi-run row flags).
@@ -212,6 +213,10 @@ pub struct SoilIndex {
     bands: [(u16, u16); 3],
     /// `ceil(2^RECIP_SHIFT / (128·(H−1)))`.
     recip: u64,
+    /// Fractional bits K of the 32-bit row accumulators (see
+    /// [`narrow_shift`]); 0 if this geometry had no exact K (then [`iou`]
+    /// takes the per-row reference path; no valid geometry does, tested).
+    narrow: u32,
     /// Soil run of each one-run row; `(0, 0)` for empty and multi-run rows.
     run_start: [u16; MAX_HEIGHT],
     run_end: [u16; MAX_HEIGHT],
@@ -238,14 +243,18 @@ impl Default for SoilIndex {
     }
 }
 
-/// Band rows and reciprocal of a geometry (valid geometries have H ≥ 4).
-const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64) {
+/// Band rows, reciprocal and 32-bit accumulator shift of a geometry
+/// (valid geometries have H ≥ 4).
+const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64, u32) {
     let h = g.height();
     let h1 = h - 1;
     let b1 = h1 / 3 + 1; // first row with 3y > h1
     let b2 = 2 * h1 / 3 + 1; // first row with 3y > 2·h1
     let d = 128 * h1 as u64;
     let recip = ((1u64 << RECIP_SHIFT) + d - 1) / d;
+    let rows = [b1, b2 - b1, h - b2];
+    let longest = if rows[0] > rows[1] { rows[0] } else { rows[1] };
+    let longest = if longest > rows[2] { longest } else { rows[2] };
     (
         [
             (0, b1 as u16),
@@ -253,7 +262,32 @@ const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64) {
             (b2 as u16, h as u16),
         ],
         recip,
+        narrow_shift(g.width() as u64, h1 as u64, longest as u64),
     )
+}
+
+/// The row loops step a boundary in a `u32` (four lanes to an SSE2/NEON
+/// register, where a `u64` gives two): `F_j = (acc_0 >> s) + n + j·(Σ >> s)`
+/// with `s = 44 − K`, and column `F_j >> K`. Truncating `acc_0` and the
+/// step Σ loses less than `j + 1 ≤ n` units of `2^−K`, which the bias `n`
+/// turns into a non-negative error `ε ≤ n`; the exact quotient `M/D` has at
+/// least `1/D − M/2^44` of room below the next integer (the reciprocal's own
+/// error is `< M/2^44`), so the column is exact while
+/// `n·D·2^(44−K) + M_max·D < 2^44`. `F < W·2^K ≤ 2^32` picks K =
+/// 32 − ceil(log2 W). Returns K, or 0 when the inequality fails.
+const fn narrow_shift(width: u64, h1: u64, longest: u64) -> u32 {
+    let bits = 64 - (width - 1).leading_zeros();
+    if bits >= 32 {
+        return 0;
+    }
+    let k = 32 - bits;
+    if k > RECIP_SHIFT {
+        return 0;
+    }
+    let d = 128 * h1 as u128;
+    let m_max = (2 * (width as u128 - 1) * 64 + 64) * h1 as u128;
+    let lhs = longest as u128 * d * (1u128 << (RECIP_SHIFT - k)) + m_max * d;
+    if lhs < 1u128 << RECIP_SHIFT { k } else { 0 }
 }
 
 // The reciprocal bound above assumes parameters ≤ 65472 (1023 px) and H ≤ 512.
@@ -262,12 +296,13 @@ const _: () = assert!(MAX_WIDTH <= 1024 && MAX_HEIGHT <= 512);
 impl SoilIndex {
     /// An index of an empty 416×208 mask; call [`SoilIndex::build`].
     pub const fn new() -> Self {
-        let (bands, recip) = band_params(Geometry::DEFAULT);
+        let (bands, recip, narrow) = band_params(Geometry::DEFAULT);
         SoilIndex {
             geometry: Geometry::DEFAULT,
             soil_total: 0,
             bands,
             recip,
+            narrow,
             run_start: [0; MAX_HEIGHT],
             run_end: [0; MAX_HEIGHT],
             multi: [0; ROW_FLAG_WORDS],
@@ -278,10 +313,11 @@ impl SoilIndex {
     /// Indexes a soil mask (soil = 1), replacing what was there. O(pixels/64).
     pub fn build(&mut self, soil: &Mask) {
         let g = soil.geometry();
-        let (bands, recip) = band_params(g);
+        let (bands, recip, narrow) = band_params(g);
         self.geometry = g;
         self.bands = bands;
         self.recip = recip;
+        self.narrow = narrow;
         self.multi = [0; ROW_FLAG_WORDS];
         self.words = [0; MASK_WORDS];
         let src = soil.words();
@@ -389,7 +425,7 @@ pub(crate) fn iou_cached(index: &SoilIndex, cache: &mut SegmentCache, oct: &Octa
 
 fn iou_with(index: &SoilIndex, oct: &Octagon, cache: Option<&mut SegmentCache>) -> Fitness {
     let hi = (index.geometry.width() as i32 - 1) * ONE_PX;
-    let (template, inter) = if oct.x.iter().all(|&v| (0..=hi).contains(&v)) {
+    let (template, inter) = if index.narrow > 0 && oct.x.iter().all(|&v| (0..=hi).contains(&v)) {
         fast_sums(index, oct, cache)
     } else {
         clipped_sums(index, oct)
@@ -455,6 +491,7 @@ impl SegmentCache {
 fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCache>) -> (u32, u32) {
     let h1 = index.geometry.height() as i64 - 1;
     let c = index.recip as i64;
+    let k_bits = index.narrow;
     let x = oct.x.map(i64::from);
     let one = i64::from(ONE_PX);
     let (mut template, mut inter) = (0i32, 0i32);
@@ -463,10 +500,14 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
         let t0 = 3 * y0 as i64 - k as i64 * h1;
         // acc = M·c with M = 2·(a·h1 + t(b − a)) + 64·h1, so acc >> SHIFT is
         // floor(M / (128·h1)): the rounded boundary; M steps by 6(b − a).
+        let rows = (y1 - y0) as u32;
         let start = |(a, b): (usize, usize)| {
             let (a, b) = (x[a], x[b]);
             let m0 = 2 * (a * h1 + t0 * (b - a)) + one * h1;
-            ((m0 * c) as u64, (6 * (b - a) * c) as u64)
+            let (acc, step) = (m0 * c, 6 * (b - a) * c);
+            // To 32 bits, biased by the row count (see `narrow_shift`).
+            let s = RECIP_SHIFT - k_bits;
+            (((acc >> s) as u32).wrapping_add(rows), (step >> s) as u32)
         };
         let ((la, lb), (ra, rb)) = (LEFT[k], RIGHT[k]);
         let left = start((la, lb));
@@ -480,13 +521,14 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
                 let key = |side: u64, a: usize, b: usize| {
                     ((2 * k as u64 + side + 1) << 32) | ((x[a] as u64) << 16) | x[b] as u64
                 };
-                let (cl, xl) = memo.get_or(key(0, la, lb), || side_sums(starts, ends, left, 1));
-                let (cr, xr) = memo.get_or(key(1, ra, rb), || side_sums(starts, ends, right, 0));
+                let side = |edge, plus| side_sums(starts, ends, edge, k_bits, plus);
+                let (cl, xl) = memo.get_or(key(0, la, lb), || side(left, 1));
+                let (cr, xr) = memo.get_or(key(1, ra, rb), || side(right, 0));
                 template += xr - xl;
                 inter += cr - cl;
             }
             _ => {
-                let (t, i) = band_sums(starts, ends, left, right);
+                let (t, i) = band_sums(starts, ends, left, right, k_bits);
                 template += t;
                 inter += i;
             }
@@ -506,16 +548,23 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
     (template, inter)
 }
 
-/// The row loop: per row two adds and two shifts for the boundaries, then
+/// The row loop: per row two adds and two shifts for the boundaries (32-bit
+/// accumulators with `k` fractional bits), then
 /// the template width and its overlap with the row's soil run. Branch-free,
 /// in `i16` lanes (columns ≤ 1024 in the fast path) so it vectorises with
 /// the SSE2/NEON min/max the baseline targets have.
-fn band_sums(starts: &[u16], ends: &[u16], left: (u64, u64), right: (u64, u64)) -> (i32, i32) {
+fn band_sums(
+    starts: &[u16],
+    ends: &[u16],
+    left: (u32, u32),
+    right: (u32, u32),
+    k: u32,
+) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i32, 0i32);
     for (&s, &e) in starts.iter().zip(ends) {
-        let a = (al >> RECIP_SHIFT) as i16 + 1;
-        let b = (ar >> RECIP_SHIFT) as i16;
+        let a = (al >> k) as i16 + 1;
+        let b = (ar >> k) as i16;
         template += i32::from((b - a).max(0));
         inter += i32::from(((e as i16).min(b) - (s as i16).max(a)).max(0));
         al = al.wrapping_add(sl);
@@ -528,11 +577,11 @@ fn band_sums(starts: &[u16], ends: &[u16], left: (u64, u64), right: (u64, u64)) 
 /// `x` the boundary column plus `plus` (1 on the left: the first template
 /// column) and `C(x) = clamp(x, s, e) − s` the soil left of `x` in a one-run
 /// row (0 in empty and multi-run rows).
-fn side_sums(starts: &[u16], ends: &[u16], edge: (u64, u64), plus: i16) -> (i32, i32) {
+fn side_sums(starts: &[u16], ends: &[u16], edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
     let (mut acc, step) = edge;
     let (mut soil, mut cols) = (0i32, 0i32);
     for (&s, &e) in starts.iter().zip(ends) {
-        let x = (acc >> RECIP_SHIFT) as i16 + plus;
+        let x = (acc >> k) as i16 + plus;
         soil += i32::from(x.max(s as i16).min(e as i16) - s as i16);
         cols += i32::from(x);
         acc = acc.wrapping_add(step);
@@ -686,6 +735,24 @@ mod tests {
         assert_eq!(ix.count(0, 0, 1000), 6);
         assert_eq!(ix.count(99, 0, 16), 0);
         assert_eq!(ix.geometry(), m.geometry());
+    }
+
+    #[test]
+    fn every_valid_geometry_has_exact_32_bit_rows() {
+        let mut valid = 0;
+        for h in 4..=MAX_HEIGHT {
+            for w in 8..=MAX_WIDTH {
+                if let Ok(g) = Geometry::new(w, h) {
+                    valid += 1;
+                    assert!(band_params(g).2 > 0, "{w}x{h}");
+                }
+            }
+        }
+        assert!(valid > 100_000, "{valid}");
+        assert_eq!(SoilIndex::new().narrow, 23);
+        // A (hypothetical) geometry beyond the capacities finds no K and
+        // would take the reference path rather than round wrongly.
+        assert_eq!(narrow_shift(1 << 20, 4095, 1365), 0);
     }
 
     #[test]
@@ -860,6 +927,11 @@ mod tests {
             let soil = random_mask(w, h, 3);
             let ix = index_of(&soil);
             let hi = (w as i32 - 1) * ONE_PX;
+            for _ in 0..200 {
+                let x = core::array::from_fn(|_| (r.next_u64() % (hi as u64 + 1)) as i32);
+                let o = Octagon { x };
+                assert_eq!(iou(&ix, &o), iou_by_raster(&soil, &o), "{w}x{h} {o:?}");
+            }
             for o in [
                 Octagon {
                     x: [0, hi, hi, hi, hi, 0, 0, 0],
