@@ -17,9 +17,11 @@
 //!
 //! Everything is integer and driven by one caller-supplied
 //! `rand_core::RngCore`, with a fixed draw order: the same seed gives the
-//! same [`GaResult`] on every platform. Probabilities are Q16 integers
-//! compared with 16-bit draws; uniform integers are drawn by Lemire's
-//! multiply-and-reject, so without modulo bias. Clones (children that are a
+//! same [`GaResult`] on every platform. Probabilities are Q16 integers:
+//! crossover compares a 16-bit draw, mutation samples the gaps between
+//! flipped bits from an integer table (one draw per flip, not per bit; see
+//! `Mutation`); uniform integers are drawn by Lemire's multiply-and-reject,
+//! so without modulo bias. Clones (children that are a
 //! parent unchanged), the elite and chromosomes seen recently (a small
 //! direct-mapped cache) are not evaluated again, and the boundary-segment
 //! sums children share with earlier individuals are looked up, not
@@ -188,7 +190,7 @@ struct Slot {
 }
 
 /// The GA's working memory: two generations, the chromosome cache and the
-/// segment memo, all fixed arrays (about 27.5 KiB, 16 KiB of it the memo;
+/// segment memo, all fixed arrays (about 28.5 KiB, 16 KiB of it the memo;
 /// `size_of::<Ga>()` is tested), so a firmware can keep it in a `static`.
 /// Reusable across runs and frames.
 #[derive(Debug, Clone)]
@@ -201,6 +203,7 @@ pub struct Ga {
     wheel: [u32; MAX_POPULATION],
     cache: [Slot; CACHE_SLOTS],
     segments: SegmentCache,
+    mutation: Mutation,
 }
 
 impl Default for Ga {
@@ -294,75 +297,68 @@ fn chance<R: RngCore>(rng: &mut R, q16: u32) -> bool {
     (rng.next_u32() >> 16) < q16
 }
 
-const BYTE_ONES: u64 = u64::MAX / 255; // 0x0101…01
-const BYTE_HIGH: u64 = BYTE_ONES << 7; // 0x8080…80
+/// Longest chromosome, in bits.
+const MAX_LEN: usize = GENES * MAX_BITS as usize;
 
-/// Per byte of `x`: bit 7 set where the byte is `< n` (`n ≤ 128`, in every
-/// byte of `ns`) and where it equals `n`. Exact SWAR (no cross-byte borrow:
-/// `(x | 0x80) − n ≥ 0`, `(y & 0x7f) + 0x7f ≤ 0xfe`).
-fn bytes_lt_eq(x: u64, ns: u64) -> (u64, u64) {
-    let low7_ge = ((x | BYTE_HIGH) - ns) & BYTE_HIGH;
-    let lt = !low7_ge & !x & BYTE_HIGH;
-    let y = x ^ ns;
-    let nonzero = (((y & !BYTE_HIGH) + !BYTE_HIGH) | y) & BYTE_HIGH;
-    (lt, !nonzero & BYTE_HIGH)
-}
-
-/// Bit 7 of byte i → bit i (the multiply gathers without carries).
-fn gather_bytes(flags: u64) -> u32 {
-    ((flags >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
-}
-
-/// Bit-flip mask over `len` bits, each set with probability exactly
-/// `q16 / 65536`.
+/// Bitwise mutation by gap sampling.
 ///
-/// Each bit compares a 16-bit draw `d = d1·256 + d0` with `q16 = q1·256 +
-/// q0`, high byte first: `d1 < q1` flips, `d1 > q1` keeps, and only a tie
-/// draws the low byte (`d0 < q0` flips). So one byte per bit, eight bits per
-/// 64-bit draw compared at once, and a further draw for 1 bit in 256.
-fn mutation_mask<R: RngCore>(rng: &mut R, len: u32, q16: u32) -> u128 {
-    if q16 == 0 {
-        return 0;
-    }
-    if q16 >= Q16_ONE {
-        return ones(len);
-    }
-    let (q1, q0) = (u64::from(q16 >> 8), q16 & 0xff);
-    let mut mask = 0u128;
-    let mut bit = 0;
-    while bit < len {
-        let take = (len - bit).min(8);
-        let lanes = if take == 8 {
-            u64::MAX
+/// In a string of independent flips with probability p the gaps between
+/// flipped bits are geometric, `P(gap ≥ k) = (1 − p)^k`. So rather than
+/// drawing a number per bit (96 compares for a 0.01 rate that flips about
+/// one), the mask is built from one 32-bit draw per flip plus one to run
+/// past the end: `gap = #{k ≥ 1 : u < survive[k]}` with `survive[k] =
+/// 2^32·(1 − q/65536)^k`, tabulated once per rate by integer steps
+/// (`survive[k+1] = survive[k]·(65536 − q) >> 16`). Each bit then flips with
+/// probability `q/65536` to within `k·2^−32` — integer-only and identical on
+/// every platform.
+#[derive(Debug, Clone)]
+struct Mutation {
+    q16: u32,
+    survive: [u64; MAX_LEN + 1],
+}
+
+impl Mutation {
+    const fn new(q16: u32) -> Self {
+        let keep = if q16 >= Q16_ONE {
+            0
         } else {
-            (1u64 << (8 * take)) - 1
+            (Q16_ONE - q16) as u64
         };
-        let draw = rng.next_u64();
-        let (lt, eq) = if q1 <= 128 {
-            bytes_lt_eq(draw, BYTE_ONES * q1)
-        } else {
-            let mut lt = 0;
-            let mut eq = 0;
-            for lane in 0..8 {
-                let d1 = (draw >> (8 * lane)) & 0xff;
-                lt |= u64::from(d1 < q1) << (8 * lane + 7);
-                eq |= u64::from(d1 == q1) << (8 * lane + 7);
-            }
-            (lt, eq)
-        };
-        let mut flips = gather_bytes(lt & lanes);
-        let mut ties = gather_bytes(eq & lanes);
-        while ties != 0 {
-            let lane = ties.trailing_zeros();
-            ties &= ties - 1;
-            if (rng.next_u32() >> 24) < q0 {
-                flips |= 1 << lane;
-            }
+        let mut survive = [0u64; MAX_LEN + 1];
+        survive[0] = 1 << 32;
+        let mut k = 1;
+        while k <= MAX_LEN {
+            survive[k] = (survive[k - 1] * keep) >> 16;
+            k += 1;
         }
-        mask |= u128::from(flips) << bit;
-        bit += take;
+        Mutation { q16, survive }
     }
-    mask
+
+    /// A flip mask over the low `len ≤ 128` bits.
+    fn mask<R: RngCore>(&self, rng: &mut R, len: u32) -> u128 {
+        if self.q16 == 0 {
+            return 0;
+        }
+        if self.q16 >= Q16_ONE {
+            return ones(len);
+        }
+        let len = len.min(MAX_LEN as u32);
+        let mut mask = 0u128;
+        let mut pos = 0u32;
+        while pos < len {
+            let left = len - pos;
+            let u = u64::from(rng.next_u32());
+            let table = self.survive.get(1..=left as usize).unwrap_or(&[]);
+            let gap = table.partition_point(|&t| u < t) as u32;
+            if gap >= left {
+                break;
+            }
+            pos += gap;
+            mask |= 1u128 << pos;
+            pos += 1;
+        }
+        mask
+    }
 }
 
 fn random_chrom<R: RngCore>(rng: &mut R, codec: &Codec) -> u128 {
@@ -395,6 +391,7 @@ impl Ga {
             wheel: [0; MAX_POPULATION],
             cache: [EMPTY; CACHE_SLOTS],
             segments: SegmentCache::new(),
+            mutation: Mutation::new(0),
         }
     }
 
@@ -427,9 +424,13 @@ impl Ga {
             slot.used = false;
         }
         self.segments.clear();
+        if self.mutation.q16 != cfg.mutation_q16 {
+            self.mutation = Mutation::new(cfg.mutation_q16);
+        }
 
         // Initial population: warm seeds first, the rest uniformly random.
         let warm_chrom = warm.map(|o| codec.encode(o));
+        let warm_mutation = Mutation::new(cfg.warm_mutation_q16);
         let n_warm = match warm_chrom {
             Some(_) => ((n as u64 * u64::from(cfg.warm_share_q16)) >> 16).clamp(1, n as u64),
             None => 0,
@@ -437,7 +438,7 @@ impl Ga {
         for i in 0..n {
             let chrom = match warm_chrom {
                 Some(w) if i == 0 => w,
-                Some(w) if i < n_warm => w ^ mutation_mask(rng, len, cfg.warm_mutation_q16),
+                Some(w) if i < n_warm => w ^ warm_mutation.mask(rng, len),
                 _ => random_chrom(rng, &codec),
             };
             let s = self.evaluate(chrom, &codec, index, &mut evals);
@@ -525,7 +526,7 @@ impl Ga {
                 if filled >= n {
                     break;
                 }
-                let flip = mutation_mask(rng, len, cfg.mutation_q16);
+                let flip = self.mutation.mask(rng, len);
                 let s = if !crossed && flip == 0 {
                     self.scored(parent)
                 } else {
@@ -763,81 +764,70 @@ mod tests {
     }
 
     #[test]
-    fn byte_compare_is_exact() {
-        let mut r = SplitMix64::new(77);
-        for _ in 0..2_000 {
-            let x = r.next_u64();
-            let n = r.next_u64() % 129;
-            let (lt, eq) = bytes_lt_eq(x, BYTE_ONES * n);
-            for lane in 0..8 {
-                let b = (x >> (8 * lane)) & 0xff;
-                assert_eq!((lt >> (8 * lane + 7)) & 1, u64::from(b < n), "{x:#x} {n}");
-                assert_eq!((eq >> (8 * lane + 7)) & 1, u64::from(b == n), "{x:#x} {n}");
-            }
-            let g = gather_bytes(lt);
-            for lane in 0..8 {
-                assert_eq!((g >> lane) & 1, ((lt >> (8 * lane + 7)) & 1) as u32);
-            }
-        }
-    }
-
-    #[test]
-    fn mutation_mask_is_the_16_bit_comparison() {
-        // Against the obvious rule on the same draws: bit i flips iff the
-        // 16-bit number (high byte from the draw, low byte drawn on a tie)
-        // is below q. Replayed with a second generator.
-        for q in [
-            1u32, 255, 256, 257, 655, 3_277, 32_767, 32_768, 40_000, 65_535,
-        ] {
-            let mut a = SplitMix64::new(u64::from(q));
-            let mut b = a.clone();
-            for len in [8u32, 12, 96, 100, 128] {
-                let got = mutation_mask(&mut a, len, q);
-                let mut want = 0u128;
-                let mut bit = 0;
-                while bit < len {
-                    let draw = b.next_u64();
-                    let mut ties = [false; 8];
-                    let take = (len - bit).min(8);
-                    for lane in 0..take {
-                        let d1 = ((draw >> (8 * lane)) & 0xff) as u32;
-                        if d1 < q >> 8 {
-                            want |= 1 << (bit + lane);
-                        }
-                        ties[lane as usize] = d1 == q >> 8;
-                    }
-                    for lane in 0..take {
-                        if ties[lane as usize] && (b.next_u32() >> 24) < q & 0xff {
-                            want |= 1 << (bit + lane);
-                        }
-                    }
-                    bit += take;
-                }
-                assert_eq!(got, want, "q {q} len {len}");
-                assert_eq!(got & !ones(len), 0);
-            }
-        }
+    fn mutation_table_is_the_geometric_survival() {
+        let m = Mutation::new(655);
+        assert_eq!(m.survive[0], 1 << 32);
+        assert_eq!(m.survive[1], ((1u64 << 32) * (65536 - 655)) >> 16);
+        // (1 − 655/65536)^96 = 0.3815…
+        let p96 = m.survive[96] as f64 / 4_294_967_296.0;
+        assert!(
+            (p96 - libm::pow(1.0 - 655.0 / 65536.0, 96.0)).abs() < 1e-6,
+            "{p96}"
+        );
+        assert!(m.survive.windows(2).all(|w| w[1] <= w[0]));
+        assert_eq!(Mutation::new(Q16_ONE).survive[1], 0);
     }
 
     #[test]
     fn mutation_rate_is_as_configured() {
-        let mut r = SplitMix64::new(9);
-        let mut flips = 0;
-        for _ in 0..2_000 {
-            flips += mutation_mask(&mut r, 96, 655).count_ones();
+        for (q, children) in [(655u32, 20_000u32), (3_277, 4_000), (40_000, 1_000)] {
+            let m = Mutation::new(q);
+            let mut r = SplitMix64::new(u64::from(q));
+            let mut per_bit = [0u32; 96];
+            for _ in 0..children {
+                let mask = m.mask(&mut r, 96);
+                assert_eq!(mask >> 96, 0);
+                for (b, n) in per_bit.iter_mut().enumerate() {
+                    *n += ((mask >> b) & 1) as u32;
+                }
+            }
+            let total: u32 = per_bit.iter().sum();
+            let expect = f64::from(children) * 96.0 * f64::from(q) / 65536.0;
+            let sigma = libm::sqrt(expect * (1.0 - f64::from(q) / 65536.0));
+            assert!(
+                (f64::from(total) - expect).abs() < 4.0 * sigma,
+                "q {q}: {total} vs {expect}"
+            );
+            // Every position flips at the same rate (no bias toward the
+            // low bits the gaps start from).
+            let (lo, hi) = (per_bit.iter().min().unwrap(), per_bit.iter().max().unwrap());
+            let per = expect / 96.0;
+            let band = 5.0 * libm::sqrt(per);
+            assert!(
+                f64::from(*lo) > per - band && f64::from(*hi) < per + band,
+                "q {q}: {lo}..{hi} vs {per}"
+            );
         }
-        // 192,000 bits × 655/65536 = 1919 expected, σ ≈ 44.
-        assert!((1_750..2_090).contains(&flips), "{flips}");
-        let mut flips = 0;
-        for _ in 0..2_000 {
-            flips += mutation_mask(&mut r, 96, 40_000).count_ones();
+        let mut r = SplitMix64::new(1);
+        assert_eq!(Mutation::new(0).mask(&mut r, 96), 0);
+        assert_eq!(Mutation::new(Q16_ONE).mask(&mut r, 96), (1 << 96) - 1);
+        assert_eq!(Mutation::new(Q16_ONE).mask(&mut r, 128), u128::MAX);
+        assert_eq!(Mutation::new(60_000).mask(&mut r, 8) >> 8, 0);
+    }
+
+    #[test]
+    fn flipped_pairs_are_independent() {
+        // Gap sampling must not correlate neighbours: P(both of bits 10 and
+        // 11 flip) = p² at p = 0.25.
+        let m = Mutation::new(16_384);
+        let mut r = SplitMix64::new(3);
+        let (mut both, n) = (0u32, 40_000u32);
+        for _ in 0..n {
+            let mask = m.mask(&mut r, 96);
+            both += u32::from((mask >> 10) & 3 == 3);
         }
-        // × 40000/65536 = 117,188 expected, σ ≈ 214.
-        assert!((116_000..118_400).contains(&flips), "{flips}");
-        assert_eq!(mutation_mask(&mut r, 96, 0), 0);
-        assert_eq!(mutation_mask(&mut r, 96, Q16_ONE), (1 << 96) - 1);
-        assert_eq!(mutation_mask(&mut r, 128, Q16_ONE), u128::MAX);
-        assert_eq!(mutation_mask(&mut r, 8, 60_000) >> 8, 0);
+        let expect = f64::from(n) / 16.0; // 2500, σ ≈ 48
+        assert!((f64::from(both) - expect).abs() < 200.0, "{both}");
     }
 
     #[test]
@@ -1025,6 +1015,6 @@ mod tests {
     #[test]
     fn workspace_size_is_documented() {
         let n = core::mem::size_of::<Ga>();
-        assert!((27_000..=28_700).contains(&n), "Ga is {n} bytes");
+        assert!((28_000..=29_700).contains(&n), "Ga is {n} bytes");
     }
 }
