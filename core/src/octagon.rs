@@ -197,12 +197,17 @@ const RECIP_SHIFT: u32 = 44;
 
 /// Rows of `MAX_HEIGHT` as bits of `u64` words (multi-run row flags).
 const ROW_FLAG_WORDS: usize = MAX_HEIGHT.div_ceil(64);
+/// Rows per block of the row loops: eight `i16` lanes, one SSE2/NEON
+/// register. Bands padded to whole blocks vectorise without a scalar tail.
+const BLOCK: usize = 8;
+/// Row slots: each band's rows padded to whole blocks.
+const ROW_SLOTS: usize = MAX_HEIGHT + 3 * BLOCK;
 
 /// What [`iou`] needs to know about a soil mask, built once per frame.
 ///
-/// Size: the mask's words (11,648 B) + two `u16` run bounds per row
-/// (2 × 1,024 B) + 64 B of multi-run row flags + a small header ≈ 13.8 KiB
-/// (`size_of::<SoilIndex>()` is tested). The words cannot be dropped: an
+/// Size: the mask's words (11,648 B) + three `i16` per row slot (run
+/// start, end and a live-row mask, 3 × 1,072 B) + 64 B of multi-run row
+/// flags + a small header ≈ 14.6 KiB (`size_of::<SoilIndex>()` is tested). The words cannot be dropped: an
 /// exact count for *any* mask needs its 86,528 bits, so no index under
 /// ~10.6 KiB can be exact; rows with one run never touch them.
 #[derive(Clone)]
@@ -217,9 +222,15 @@ pub struct SoilIndex {
     /// [`narrow_shift`]); 0 if this geometry had no exact K (then [`iou`]
     /// takes the per-row reference path; no valid geometry does, tested).
     narrow: u32,
-    /// Soil run of each one-run row; `(0, 0)` for empty and multi-run rows.
-    run_start: [u16; MAX_HEIGHT],
-    run_end: [u16; MAX_HEIGHT],
+    /// First row slot of each band (a multiple of [`BLOCK`]); row y of band
+    /// k sits in slot `slot0[k] + y − bands[k].0`.
+    slot0: [u16; 3],
+    /// Soil run `[start, end)` of each one-run row; `(0, 0)` for empty and
+    /// multi-run rows and for the padding slots.
+    run_start: [i16; ROW_SLOTS],
+    run_end: [i16; ROW_SLOTS],
+    /// −1 for the slots of real rows, 0 for padding (an AND mask).
+    live: [i16; ROW_SLOTS],
     /// Bit y set: row y has more than one soil run (counted from `words`).
     multi: [u64; ROW_FLAG_WORDS],
     words: [u64; MASK_WORDS],
@@ -246,6 +257,7 @@ impl Default for SoilIndex {
 /// Band rows, reciprocal and 32-bit accumulator shift of a geometry
 /// (valid geometries have H ≥ 4).
 const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64, u32) {
+    // (The padded slot layout follows from the band rows: see `slots`.)
     let h = g.height();
     let h1 = h - 1;
     let b1 = h1 / 3 + 1; // first row with 3y > h1
@@ -290,6 +302,32 @@ const fn narrow_shift(width: u64, h1: u64, longest: u64) -> u32 {
     if lhs < 1u128 << RECIP_SHIFT { k } else { 0 }
 }
 
+/// First slot of each band: bands padded to whole blocks, back to back.
+const fn slots(bands: [(u16, u16); 3]) -> [u16; 3] {
+    const fn pad(n: u16) -> u16 {
+        n.div_ceil(BLOCK as u16) * BLOCK as u16
+    }
+    let s1 = pad(bands[0].1 - bands[0].0);
+    let s2 = s1 + pad(bands[1].1 - bands[1].0);
+    [0, s1, s2]
+}
+
+/// The live mask of a band layout: −1 in the slots of real rows.
+const fn live_slots(bands: [(u16, u16); 3]) -> [i16; ROW_SLOTS] {
+    let first = slots(bands);
+    let mut live = [0; ROW_SLOTS];
+    let mut k = 0;
+    while k < 3 {
+        let mut i = 0;
+        while i < (bands[k].1 - bands[k].0) as usize {
+            live[first[k] as usize + i] = -1;
+            i += 1;
+        }
+        k += 1;
+    }
+    live
+}
+
 // The reciprocal bound above assumes parameters ≤ 65472 (1023 px) and H ≤ 512.
 const _: () = assert!(MAX_WIDTH <= 1024 && MAX_HEIGHT <= 512);
 
@@ -303,8 +341,10 @@ impl SoilIndex {
             bands,
             recip,
             narrow,
-            run_start: [0; MAX_HEIGHT],
-            run_end: [0; MAX_HEIGHT],
+            slot0: slots(bands),
+            run_start: [0; ROW_SLOTS],
+            run_end: [0; ROW_SLOTS],
+            live: live_slots(bands),
             multi: [0; ROW_FLAG_WORDS],
             words: [0; MASK_WORDS],
         }
@@ -318,6 +358,10 @@ impl SoilIndex {
         self.bands = bands;
         self.recip = recip;
         self.narrow = narrow;
+        self.slot0 = slots(bands);
+        self.run_start = [0; ROW_SLOTS];
+        self.run_end = [0; ROW_SLOTS];
+        self.live = live_slots(bands);
         self.multi = [0; ROW_FLAG_WORDS];
         self.words = [0; MASK_WORDS];
         let src = soil.words();
@@ -335,9 +379,11 @@ impl SoilIndex {
                     (0, 0)
                 }
             };
-            if let (Some(rs), Some(re)) = (self.run_start.get_mut(y), self.run_end.get_mut(y)) {
-                *rs = s;
-                *re = e;
+            let Some(slot) = self.slot(y) else { continue };
+            if let (Some(rs), Some(re)) = (self.run_start.get_mut(slot), self.run_end.get_mut(slot))
+            {
+                *rs = s as i16;
+                *re = e as i16;
             }
         }
     }
@@ -360,8 +406,9 @@ impl SoilIndex {
             return 0;
         }
         if !self.is_multi(y) {
-            let s = self.run_start.get(y).map_or(0, |&v| usize::from(v));
-            let e = self.run_end.get(y).map_or(0, |&v| usize::from(v));
+            let slot = self.slot(y).unwrap_or(usize::MAX);
+            let s = self.run_start.get(slot).map_or(0, |&v| v as usize);
+            let e = self.run_end.get(slot).map_or(0, |&v| v as usize);
             return e.min(x1).saturating_sub(s.max(x0)) as u32;
         }
         let row = self.row_words(y);
@@ -380,6 +427,28 @@ impl SoilIndex {
             n += (row.get(k).copied().unwrap_or(0) & m).count_ones();
         }
         n
+    }
+
+    /// Slot of row y (`None` past the bottom).
+    fn slot(&self, y: usize) -> Option<usize> {
+        let k = self
+            .bands
+            .iter()
+            .position(|&(_, end)| y < usize::from(end))?;
+        let (first, _) = self.bands.get(k)?;
+        Some(usize::from(*self.slot0.get(k)?) + y - usize::from(*first))
+    }
+
+    /// The padded row slots of band k.
+    fn band_rows(&self, k: usize) -> BandRows<'_> {
+        let (first, end) = self.bands.get(k).copied().unwrap_or((0, 0));
+        let from = usize::from(self.slot0.get(k).copied().unwrap_or(0));
+        let to = from + usize::from(end - first).div_ceil(BLOCK) * BLOCK;
+        BandRows {
+            start: self.run_start.get(from..to).unwrap_or(&[]),
+            end: self.run_end.get(from..to).unwrap_or(&[]),
+            live: self.live.get(from..to).unwrap_or(&[]),
+        }
     }
 
     fn is_multi(&self, y: usize) -> bool {
@@ -512,8 +581,7 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
         let ((la, lb), (ra, rb)) = (LEFT[k], RIGHT[k]);
         let left = start((la, lb));
         let right = start((ra, rb));
-        let starts = index.run_start.get(y0..y1).unwrap_or(&[]);
-        let ends = index.run_end.get(y0..y1).unwrap_or(&[]);
+        let band = index.band_rows(k);
         let separable = x[ra] - x[la] >= one && x[rb] - x[lb] >= one;
         match cache.as_deref_mut() {
             Some(memo) if separable => {
@@ -521,14 +589,14 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
                 let key = |side: u64, a: usize, b: usize| {
                     ((2 * k as u64 + side + 1) << 32) | ((x[a] as u64) << 16) | x[b] as u64
                 };
-                let side = |edge, plus| side_sums(starts, ends, edge, k_bits, plus);
+                let side = |edge, plus| side_sums(&band, edge, k_bits, plus);
                 let (cl, xl) = memo.get_or(key(0, la, lb), || side(left, 1));
                 let (cr, xr) = memo.get_or(key(1, ra, rb), || side(right, 0));
                 template += xr - xl;
                 inter += cr - cl;
             }
             _ => {
-                let (t, i) = band_sums(starts, ends, left, right, k_bits);
+                let (t, i) = band_sums(&band, left, right, k_bits);
                 template += t;
                 inter += i;
             }
@@ -548,25 +616,27 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
     (template, inter)
 }
 
-/// The row loop: per row two adds and two shifts for the boundaries (32-bit
-/// accumulators with `k` fractional bits), then
-/// the template width and its overlap with the row's soil run. Branch-free,
-/// in `i16` lanes (columns ≤ 1024 in the fast path) so it vectorises with
-/// the SSE2/NEON min/max the baseline targets have.
-fn band_sums(
-    starts: &[u16],
-    ends: &[u16],
-    left: (u32, u32),
-    right: (u32, u32),
-    k: u32,
-) -> (i32, i32) {
+/// One band's row slots, padded to whole blocks of [`BLOCK`] rows.
+struct BandRows<'a> {
+    start: &'a [i16],
+    end: &'a [i16],
+    live: &'a [i16],
+}
+
+/// The joint row loop of a band: per row the two boundary columns (a shift
+/// of a 32-bit accumulator with `k` fractional bits), the template width
+/// and its overlap with the row's soil run. Branch-free `i16` lanes; the
+/// padded length (a multiple of 8) leaves the vectorised loop no scalar
+/// tail. Padding slots compute garbage columns (the accumulators run past
+/// the band, wrapping) that their `live` mask of 0 discards.
+fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i32, 0i32);
-    for (&s, &e) in starts.iter().zip(ends) {
-        let a = (al >> k) as i16 + 1;
+    for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
+        let a = ((al >> k) as i16).wrapping_add(1);
         let b = (ar >> k) as i16;
-        template += i32::from((b - a).max(0));
-        inter += i32::from(((e as i16).min(b) - (s as i16).max(a)).max(0));
+        template += i32::from(b.wrapping_sub(a).max(0) & live);
+        inter += i32::from(e.min(b).wrapping_sub(s.max(a)).max(0) & live);
         al = al.wrapping_add(sl);
         ar = ar.wrapping_add(sr);
     }
@@ -576,14 +646,14 @@ fn band_sums(
 /// One side of a non-pinching band: `(Σ C(x), Σ x)` over its rows, with
 /// `x` the boundary column plus `plus` (1 on the left: the first template
 /// column) and `C(x) = clamp(x, s, e) − s` the soil left of `x` in a one-run
-/// row (0 in empty and multi-run rows).
-fn side_sums(starts: &[u16], ends: &[u16], edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
+/// row (0 in empty and multi-run rows, and in padding, where `s = e = 0`).
+fn side_sums(rows: &BandRows<'_>, edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
     let (mut acc, step) = edge;
     let (mut soil, mut cols) = (0i32, 0i32);
-    for (&s, &e) in starts.iter().zip(ends) {
-        let x = (acc >> k) as i16 + plus;
-        soil += i32::from(x.max(s as i16).min(e as i16) - s as i16);
-        cols += i32::from(x);
+    for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
+        let x = ((acc >> k) as i16).wrapping_add(plus);
+        soil += i32::from(x.max(s).min(e) - s);
+        cols += i32::from(x & live);
         acc = acc.wrapping_add(step);
     }
     (soil, cols)
@@ -758,7 +828,7 @@ mod tests {
     #[test]
     fn index_size_is_documented() {
         let n = core::mem::size_of::<SoilIndex>();
-        assert!((13_700..=14_200).contains(&n), "SoilIndex is {n} bytes");
+        assert!((14_800..=15_100).contains(&n), "SoilIndex is {n} bytes");
     }
 
     #[test]
