@@ -24,11 +24,15 @@ pub mod morph;
 pub mod ga;
 pub mod line;
 pub mod octagon;
+pub mod refine;
 pub mod rng;
+// The whole detection.
+pub mod pipeline;
 
 pub use error::Error;
 pub use frame::{FrameView, Geometry};
 pub use mask::Mask;
+pub use pipeline::{Detection, DetectorConfig, NoLine, Workspace};
 
 /// Default image width: the paper's 416 columns.
 pub const WIDTH: usize = 416;

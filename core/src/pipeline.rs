@@ -1,0 +1,503 @@
+//! The whole detection on one caller-owned [`Workspace`].
+//!
+//! Every buffer the stages need lives in the workspace, so a firmware can put
+//! one in a `static` and a host can keep one per camera; `detect` allocates
+//! nothing and never panics.
+
+use core::fmt;
+
+use rand_core::RngCore;
+
+use crate::denoise::{self, DenoiseStats};
+use crate::ga::{Ga, GaConfig};
+use crate::label::Labeler;
+use crate::line::NavLine;
+use crate::net::{self, Subsample};
+use crate::octagon::{Fitness, Octagon, SoilIndex};
+use crate::otsu::{self, Otsu};
+use crate::refine::{RefineConfig, refine};
+use crate::weights::Weights;
+use crate::{Error, FrameView, MAX_PIXELS, Mask};
+
+/// Knobs of the whole pipeline. [`DetectorConfig::DEFAULT`] is the project's
+/// choice; [`DetectorConfig::PAPER`] reproduces the 2019 paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DetectorConfig {
+    /// Evaluate the net at every pixel or on a 2×2 grid.
+    pub subsample: Subsample,
+    /// Radius of the closing disk (the paper: 8).
+    pub closing_radius: u8,
+    pub ga: GaConfig,
+    /// Pattern search after the GA (`None`: the paper's GA result as is).
+    pub refine: Option<RefineConfig>,
+    /// Below this best IoU (×65536) the frame has no line.
+    pub min_fitness_q16: u32,
+    /// Soil must cover at least this share of the frame (×65536).
+    pub min_soil_q16: u32,
+    /// Confidence (0..=255) at or above which a detection is trusted.
+    pub min_confidence: u8,
+}
+
+impl DetectorConfig {
+    /// The paper's pipeline: GA without elitism, no early stop.
+    pub const PAPER: DetectorConfig = DetectorConfig {
+        subsample: Subsample::Full,
+        closing_radius: 8,
+        ga: GaConfig::PAPER,
+        refine: None,
+        min_fitness_q16: 39_322, // 0.60
+        min_soil_q16: 1_966,     // 3 %
+        min_confidence: 64,
+    };
+    /// The project's default: the paper plus elitism and a local polish of
+    /// the GA's best octagon.
+    pub const DEFAULT: DetectorConfig = DetectorConfig {
+        ga: GaConfig::DEFAULT,
+        refine: Some(RefineConfig::DEFAULT),
+        ..DetectorConfig::PAPER
+    };
+
+    pub fn validate(&self) -> Result<(), Error> {
+        self.ga.validate()?;
+        if self.closing_radius > crate::morph::MAX_RADIUS {
+            return Err(Error::BadConfig("closing radius above morph::MAX_RADIUS"));
+        }
+        if self.min_fitness_q16 > 65_536 || self.min_soil_q16 > 65_536 {
+            return Err(Error::BadConfig("a fraction above 1"));
+        }
+        Ok(())
+    }
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig::DEFAULT
+    }
+}
+
+/// Why a frame gave no navigation line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoLine {
+    /// The net's output has one mode: nothing to separate (uniform frame,
+    /// winter shrubs the colour of the soil, a covered lens).
+    FlatHistogram,
+    /// Too little soil survived noise removal.
+    NoSoil,
+    /// The best octagon matches the soil poorly.
+    PoorFit,
+    /// The best octagon is not a corridor (crossed sides, outside the image).
+    Implausible,
+}
+
+impl fmt::Display for NoLine {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NoLine::FlatHistogram => "flat-histogram",
+            NoLine::NoSoil => "no-soil",
+            NoLine::PoorFit => "poor-fit",
+            NoLine::Implausible => "implausible",
+        })
+    }
+}
+
+/// What each stage measured, for logs, viewers and confidence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StageStats {
+    pub otsu: Otsu,
+    pub denoise: DenoiseStats,
+    /// Plant pixels after thresholding.
+    pub plant_pixels: u32,
+    /// Soil pixels after noise removal.
+    pub soil_pixels: u32,
+}
+
+/// One frame's result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Detection {
+    pub octagon: Octagon,
+    pub line: NavLine,
+    pub fitness: Fitness,
+    /// 0 = no support for a line … 255 = a clean corridor.
+    pub confidence: u8,
+    /// `Some` when the frame does not support a line; `line` is then only
+    /// the GA's best guess and must not be steered by.
+    pub no_line: Option<NoLine>,
+    pub generations: u16,
+    pub evaluations: u32,
+    pub stats: StageStats,
+}
+
+impl Detection {
+    /// True when a controller may steer by [`Detection::line`].
+    pub fn is_confident(&self) -> bool {
+        self.no_line.is_none()
+    }
+}
+
+/// Canonical one-line text form: identical bytes on every platform, so a
+/// board's output can be compared with the host's.
+impl fmt::Display for Detection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "oct=")?;
+        for (i, x) in self.octagon.x.iter().enumerate() {
+            write!(f, "{}{x}", if i == 0 { "" } else { "," })?;
+        }
+        write!(f, " line=")?;
+        for (i, c) in self.line.cols_q6.iter().enumerate() {
+            write!(f, "{}{c}", if i == 0 { "" } else { "," })?;
+        }
+        write!(
+            f,
+            " fit={}/{} conf={} gens={} evals={} otsu={}/{} plant={} soil={}",
+            self.fitness.inter,
+            self.fitness.union,
+            self.confidence,
+            self.generations,
+            self.evaluations,
+            self.stats.otsu.threshold,
+            self.stats.otsu.separability_q16,
+            self.stats.plant_pixels,
+            self.stats.soil_pixels,
+        )?;
+        match self.no_line {
+            Some(why) => write!(f, " no-line={why}"),
+            None => write!(f, " ok"),
+        }
+    }
+}
+
+/// Every buffer of the pipeline. About 150 KiB; see [`Workspace::BYTES`].
+pub struct Workspace {
+    grey: [u8; MAX_PIXELS],
+    plant: Mask,
+    tmp: Mask,
+    tmp2: Mask,
+    soil: Mask,
+    labeler: Labeler,
+    index: SoilIndex,
+    ga: Ga,
+}
+
+impl fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Workspace")
+            .field("bytes", &Self::BYTES)
+            .finish()
+    }
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        Workspace::new()
+    }
+}
+
+impl Workspace {
+    /// Size in bytes, not counting the input frame.
+    pub const BYTES: usize = core::mem::size_of::<Workspace>();
+
+    pub const fn new() -> Self {
+        Workspace {
+            grey: [0; MAX_PIXELS],
+            plant: Mask::new(crate::Geometry::DEFAULT),
+            tmp: Mask::new(crate::Geometry::DEFAULT),
+            tmp2: Mask::new(crate::Geometry::DEFAULT),
+            soil: Mask::new(crate::Geometry::DEFAULT),
+            labeler: Labeler::new(),
+            index: SoilIndex::new(),
+            ga: Ga::new(),
+        }
+    }
+
+    /// Runs the whole pipeline on one frame.
+    ///
+    /// `warm` seeds the GA with the previous frame's octagon (temporal use);
+    /// `Err` only for unusable inputs (configuration, geometry, labeller
+    /// capacity). A frame that is merely bad gives `Ok` with `no_line` set.
+    pub fn detect<R: RngCore>(
+        &mut self,
+        weights: &Weights,
+        frame: &FrameView,
+        cfg: &DetectorConfig,
+        rng: &mut R,
+        warm: Option<&Octagon>,
+    ) -> Result<Detection, Error> {
+        self.detect_observed(weights, frame, cfg, rng, warm, None)
+    }
+
+    /// [`Workspace::detect`] with an observer called once per GA generation
+    /// (generation, best fitness so far), for viewers.
+    pub fn detect_observed<R: RngCore>(
+        &mut self,
+        weights: &Weights,
+        frame: &FrameView,
+        cfg: &DetectorConfig,
+        rng: &mut R,
+        warm: Option<&Octagon>,
+        observer: Option<&mut dyn FnMut(u16, Fitness)>,
+    ) -> Result<Detection, Error> {
+        cfg.validate()?;
+        let stats = self.segment_and_denoise(weights, frame, cfg)?;
+        self.fit(cfg, stats, rng, warm, observer)
+    }
+
+    /// Stages 1–2: net, Otsu, noise removal. Fills `grey`, `plant`, `soil`.
+    pub fn segment_and_denoise(
+        &mut self,
+        weights: &Weights,
+        frame: &FrameView,
+        cfg: &DetectorConfig,
+    ) -> Result<StageStats, Error> {
+        let geometry = frame.geometry();
+        let pixels = geometry.pixels();
+        let grey = self.grey.get_mut(..pixels).ok_or(Error::BadGeometry {
+            width: geometry.width(),
+            height: geometry.height(),
+        })?;
+        net::segment(weights, frame, cfg.subsample, grey)?;
+        let otsu = otsu::otsu(&otsu::histogram(grey));
+        self.plant.reset(geometry);
+        otsu::threshold(grey, otsu.threshold, &mut self.plant)?;
+        let plant_pixels = self.plant.count_ones();
+        self.tmp.reset(geometry);
+        self.tmp2.reset(geometry);
+        self.soil.reset(geometry);
+        let denoise = denoise::paper_denoise(
+            &self.plant,
+            cfg.closing_radius,
+            &mut self.labeler,
+            &mut self.tmp,
+            &mut self.tmp2,
+            &mut self.soil,
+        )?;
+        Ok(StageStats {
+            otsu,
+            denoise,
+            plant_pixels,
+            soil_pixels: self.soil.count_ones(),
+        })
+    }
+
+    /// Stages 3–4 on the soil mask left by [`Workspace::segment_and_denoise`].
+    pub fn fit<R: RngCore>(
+        &mut self,
+        cfg: &DetectorConfig,
+        stats: StageStats,
+        rng: &mut R,
+        warm: Option<&Octagon>,
+        observer: Option<&mut dyn FnMut(u16, Fitness)>,
+    ) -> Result<Detection, Error> {
+        let geometry = self.soil.geometry();
+        self.index.build(&self.soil);
+        let mut result = self.ga.run(&cfg.ga, &self.index, rng, warm, observer)?;
+        if let Some(rc) = &cfg.refine {
+            let r = refine(&self.index, &result.best, result.fitness, cfg.ga.min_q6, rc);
+            result.best = r.best;
+            result.fitness = r.fitness;
+            result.evaluations = result.evaluations.saturating_add(r.evaluations);
+        }
+        let line = NavLine::from_octagon(&result.best, geometry.height());
+        let pixels = geometry.pixels() as u64;
+        let soil_q16 = ((stats.soil_pixels as u64) << 16) / pixels.max(1);
+        let fit_q16 = result.fitness.q16();
+        let no_line = if !stats.otsu.two_peaked {
+            Some(NoLine::FlatHistogram)
+        } else if soil_q16 < cfg.min_soil_q16 as u64 {
+            Some(NoLine::NoSoil)
+        } else if !result.best.is_plausible(geometry) {
+            Some(NoLine::Implausible)
+        } else if fit_q16 < cfg.min_fitness_q16 {
+            Some(NoLine::PoorFit)
+        } else {
+            None
+        };
+        let confidence = confidence(fit_q16, cfg.min_fitness_q16, no_line.is_none());
+        let no_line = match no_line {
+            None if confidence < cfg.min_confidence => Some(NoLine::PoorFit),
+            other => other,
+        };
+        Ok(Detection {
+            octagon: result.best,
+            line,
+            fitness: result.fitness,
+            confidence,
+            no_line,
+            generations: result.generations,
+            evaluations: result.evaluations,
+            stats,
+        })
+    }
+
+    /// The net's grey output of the last frame (row-major).
+    pub fn grey(&self) -> &[u8] {
+        self.grey
+            .get(..self.plant.geometry().pixels())
+            .unwrap_or(&[])
+    }
+
+    /// The Otsu plant mask of the last frame.
+    pub fn plant_mask(&self) -> &Mask {
+        &self.plant
+    }
+
+    /// The soil mask after noise removal of the last frame.
+    pub fn soil_mask(&self) -> &Mask {
+        &self.soil
+    }
+}
+
+/// Maps fitness above the acceptance floor linearly onto 1..=255; 0 when a
+/// gate failed.
+fn confidence(fit_q16: u32, floor_q16: u32, gates_ok: bool) -> u8 {
+    if !gates_ok || fit_q16 < floor_q16 {
+        return 0;
+    }
+    let span = (65_536 - floor_q16).max(1) as u64;
+    let above = (fit_q16 - floor_q16) as u64;
+    (1 + (above * 254) / span).min(255) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::rng::SplitMix64;
+    use crate::{HEIGHT, WIDTH};
+
+    /// A corridor frame: green plant columns whose inner edges run from
+    /// `bottom` (left, right) at the last row to `top` at row 0, soil between.
+    fn corridor(top: (i32, i32), bottom: (i32, i32), seed: u64) -> Vec<u8> {
+        let mut rng = SplitMix64::new(seed);
+        let mut data = Vec::with_capacity(WIDTH * HEIGHT * 3);
+        for y in 0..HEIGHT as i32 {
+            let t = y as f32 / (HEIGHT - 1) as f32;
+            let l = top.0 as f32 + (bottom.0 - top.0) as f32 * t;
+            let r = top.1 as f32 + (bottom.1 - top.1) as f32 * t;
+            for x in 0..WIDTH as i32 {
+                let n = (rng.next() % 24) as u8;
+                let soil = (x as f32) > l && (x as f32) < r;
+                let px = if soil {
+                    [150 + n, 135 + n, 110 + n]
+                } else {
+                    [40 + n / 2, 110 + n, 30 + n / 2]
+                };
+                data.extend_from_slice(&px);
+            }
+        }
+        data
+    }
+
+    fn run(data: &[u8], cfg: &DetectorConfig, seed: u64) -> Result<Detection, Error> {
+        let mut ws = std::boxed::Box::new(Workspace::new());
+        let frame = FrameView::new(data, WIDTH, HEIGHT)?;
+        ws.detect(
+            &Weights::colour_rule(),
+            &frame,
+            cfg,
+            &mut SplitMix64::new(seed),
+            None,
+        )
+    }
+
+    #[test]
+    fn workspace_fits_the_budget() {
+        assert!(Workspace::BYTES <= 160 * 1024, "{} bytes", Workspace::BYTES);
+    }
+
+    #[test]
+    fn corridor_gives_a_confident_centred_line() {
+        let data = corridor((180, 236), (60, 356), 3);
+        let d = run(&data, &DetectorConfig::DEFAULT, 7).unwrap();
+        assert!(d.is_confident(), "{d}");
+        assert!(d.fitness.q16() > 60_000, "{d}");
+        // True midline: x = 208 at every row.
+        for c in d.line.cols_q6 {
+            assert!((c - 208 * 64).abs() <= 4 * 64, "{d}");
+        }
+        assert!(d.line.angle_deg().abs() < 1.5, "{d}");
+    }
+
+    #[test]
+    fn leaning_corridor_gives_a_leaning_line() {
+        // Midline from x=150 at the bottom to x=260 at the top: leans right.
+        let data = corridor((235, 285), (60, 240), 4);
+        let d = run(&data, &DetectorConfig::DEFAULT, 1).unwrap();
+        assert!(d.is_confident(), "{d}");
+        let truth = [260.0f32, 223.33, 186.67, 150.0];
+        for (c, t) in d.line.cols_q6.iter().zip(truth) {
+            assert!((*c as f32 / 64.0 - t).abs() < 5.0, "{d}");
+        }
+        assert!(d.line.angle_deg() > 20.0, "{d}");
+    }
+
+    #[test]
+    fn same_seed_same_detection() {
+        let data = corridor((180, 236), (60, 356), 5);
+        let a = run(&data, &DetectorConfig::DEFAULT, 11).unwrap();
+        let b = run(&data, &DetectorConfig::DEFAULT, 11).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn frames_without_a_corridor_give_no_line() {
+        let n = WIDTH * HEIGHT * 3;
+        let grey = std::vec![128u8; n];
+        let black = std::vec![0u8; n];
+        let white = std::vec![255u8; n];
+        let green: Vec<u8> = (0..n).map(|i| [40, 120, 30][i % 3]).collect();
+        let soil: Vec<u8> = (0..n).map(|i| [160, 140, 110][i % 3]).collect();
+        let mut rng = SplitMix64::new(9);
+        let noise: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+        for (name, data) in [
+            ("grey", &grey),
+            ("black", &black),
+            ("white", &white),
+            ("all plant", &green),
+            ("all soil", &soil),
+            ("noise", &noise),
+        ] {
+            for cfg in [DetectorConfig::DEFAULT, DetectorConfig::PAPER] {
+                let d = run(data, &cfg, 2).unwrap();
+                assert!(!d.is_confident(), "{name}: {d}");
+                assert_eq!(d.confidence, 0, "{name}: {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let data = corridor((180, 236), (60, 356), 3);
+        assert!(matches!(
+            FrameView::new(&data[..1000], WIDTH, HEIGHT),
+            Err(Error::BufferTooSmall { .. })
+        ));
+        let mut cfg = DetectorConfig::DEFAULT;
+        cfg.closing_radius = 200;
+        assert!(matches!(run(&data, &cfg, 1), Err(Error::BadConfig(_))));
+        let mut cfg = DetectorConfig::DEFAULT;
+        cfg.ga.population = 0;
+        assert!(matches!(run(&data, &cfg, 1), Err(Error::BadConfig(_))));
+        cfg = DetectorConfig::DEFAULT;
+        cfg.min_fitness_q16 = 70_000;
+        assert!(matches!(run(&data, &cfg, 1), Err(Error::BadConfig(_))));
+    }
+
+    #[test]
+    fn other_geometries_work() {
+        let mut ws = std::boxed::Box::new(Workspace::new());
+        for (w, h) in [(320usize, 240usize), (64, 32), (8, 4), (1024, 84)] {
+            let data: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 251) as u8).collect();
+            let frame = FrameView::new(&data, w, h).unwrap();
+            let r = ws.detect(
+                &Weights::colour_rule(),
+                &frame,
+                &DetectorConfig::DEFAULT,
+                &mut SplitMix64::new(1),
+                None,
+            );
+            assert!(r.is_ok(), "{w}x{h}: {r:?}");
+        }
+    }
+}
