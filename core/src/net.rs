@@ -128,6 +128,9 @@ pub fn segment(
 /// rounding offset (a zero lane of the padded layout, so it costs nothing).
 const ROUND_LANE: usize = BIAS_LANE + 1;
 
+/// Pixels [`Kernel`] evaluates together.
+const GROUP: usize = 6;
+
 /// The net prepared for a frame. Same integers as [`eval`] (the reference),
 /// arranged for speed: inputs stay bytes (`u8×i16→i32` dot products over 32
 /// lanes, which LLVM turns into `pmaddwd` on x86; the M7 does the same with
@@ -186,30 +189,53 @@ impl Kernel {
     /// Grey values of one row at columns `0, step, 2·step, …` into `out`
     /// (`out.len()` samples), from the 3-row window of a `w`-pixel row.
     fn row(&self, rows: &[&[u8]; 3], w: usize, step: usize, out: &mut [u8]) {
-        let mut x = self.inputs();
-        for (i, o) in out.iter_mut().enumerate() {
-            gather(rows, step * i, w, &mut x);
-            *o = self.pixel(&x);
+        let mut x = [self.inputs(); GROUP];
+        let n = out.len();
+        let mut groups = out.chunks_exact_mut(GROUP);
+        for (i, o) in groups.by_ref().enumerate() {
+            for (p, xp) in x.iter_mut().enumerate() {
+                gather(rows, step * (GROUP * i + p), w, xp);
+            }
+            o.copy_from_slice(&self.pixels(&x));
+        }
+        let rest = groups.into_remainder();
+        let first = n - rest.len();
+        for (p, xp) in x.iter_mut().enumerate() {
+            // Lanes past the row's end repeat its last sample.
+            gather(rows, step * (first + p).min(n.saturating_sub(1)), w, xp);
+        }
+        let g = self.pixels(&x);
+        for (o, &v) in rest.iter_mut().zip(&g) {
+            *o = v;
         }
     }
 
-    // Not inlined: inlined into `row`, LLVM scalarises the input array and
-    // loses the vector dot products.
+    /// `GROUP` pixels at once: each weight row is loaded once for all, and
+    /// their dependency chains interleave. Not inlined: inlined into `row`,
+    /// LLVM scalarises the input arrays and loses the vector dot products.
     #[inline(never)]
-    fn pixel(&self, x: &[u8; LANES]) -> u8 {
-        let mut acc2 = self.b2;
+    fn pixels(&self, xs: &[[u8; LANES]; GROUP]) -> [u8; GROUP] {
+        let mut acc = [self.b2; GROUP];
         for (row, &w2) in self.w1.iter().zip(&self.w2) {
-            // |sum| < 2^28 + 2^21: no overflow.
-            let a = row
-                .iter()
-                .zip(x)
-                .map(|(&w, &b)| i32::from(w) * i32::from(b))
-                .fold(0i32, i32::wrapping_add);
-            let i = (a >> self.drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
-            let h = SIGMOID_Q15.get(i as usize).copied().unwrap_or(0);
-            acc2 += i64::from(w2) * i64::from(h);
+            let w2 = i64::from(w2);
+            for (a, x) in acc.iter_mut().zip(xs) {
+                *a += w2 * i64::from(self.hidden(row, x));
+            }
         }
-        grey(acc2, self.shift2)
+        acc.map(|a| grey(a, self.shift2))
+    }
+
+    /// One hidden unit's Q15 activation.
+    #[inline(always)]
+    fn hidden(&self, row: &[i16; LANES], x: &[u8; LANES]) -> i16 {
+        // |sum| < 2^28 + 2^21: no overflow.
+        let a = row
+            .iter()
+            .zip(x)
+            .map(|(&w, &b)| i32::from(w) * i32::from(b))
+            .fold(0i32, i32::wrapping_add);
+        let i = (a >> self.drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
+        SIGMOID_Q15.get(i as usize).copied().unwrap_or(0)
     }
 }
 
