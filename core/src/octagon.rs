@@ -625,22 +625,24 @@ struct BandRows<'a> {
 
 /// The joint row loop of a band: per row the two boundary columns (a shift
 /// of a 32-bit accumulator with `k` fractional bits), the template width
-/// and its overlap with the row's soil run. Branch-free `i16` lanes; the
-/// padded length (a multiple of 8) leaves the vectorised loop no scalar
+/// and its overlap with the row's soil run. Branch-free `i16` lanes, sums
+/// included: every term is ≥ 0 and a band's total is at most
+/// `rows · W < 2^15` for every valid geometry (tested), so nothing widens.
+/// The padded length (a multiple of 8) leaves the vectorised loop no scalar
 /// tail. Padding slots compute garbage columns (the accumulators run past
 /// the band, wrapping) that their `live` mask of 0 discards.
 fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
-    let (mut template, mut inter) = (0i32, 0i32);
+    let (mut template, mut inter) = (0i16, 0i16);
     for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
         let a = ((al >> k) as i16).wrapping_add(1);
         let b = (ar >> k) as i16;
-        template += i32::from(b.wrapping_sub(a).max(0) & live);
-        inter += i32::from(e.min(b).wrapping_sub(s.max(a)).max(0) & live);
+        template += b.wrapping_sub(a).max(0) & live;
+        inter += e.min(b).wrapping_sub(s.max(a)).max(0) & live;
         al = al.wrapping_add(sl);
         ar = ar.wrapping_add(sr);
     }
-    (template, inter)
+    (i32::from(template), i32::from(inter))
 }
 
 /// One side of a non-pinching band: `(Σ C(x), Σ x)` over its rows, with
@@ -649,14 +651,14 @@ fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -
 /// row (0 in empty and multi-run rows, and in padding, where `s = e = 0`).
 fn side_sums(rows: &BandRows<'_>, edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
     let (mut acc, step) = edge;
-    let (mut soil, mut cols) = (0i32, 0i32);
+    let (mut soil, mut cols) = (0i16, 0i16);
     for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
         let x = ((acc >> k) as i16).wrapping_add(plus);
-        soil += i32::from(x.max(s).min(e) - s);
-        cols += i32::from(x & live);
+        soil += x.max(s).min(e) - s;
+        cols += x & live;
         acc = acc.wrapping_add(step);
     }
-    (soil, cols)
+    (i32::from(soil), i32::from(cols))
 }
 
 /// (template pixels, template ∩ soil) for any parameters: per-row reference
@@ -814,7 +816,12 @@ mod tests {
             for w in 8..=MAX_WIDTH {
                 if let Ok(g) = Geometry::new(w, h) {
                     valid += 1;
-                    assert!(band_params(g).2 > 0, "{w}x{h}");
+                    let (bands, _, k) = band_params(g);
+                    assert!(k > 0, "{w}x{h}");
+                    // The i16 row sums: a band's columns add up below 2^15.
+                    for (y0, y1) in bands {
+                        assert!(usize::from(y1 - y0) * w < 1 << 15, "{w}x{h}");
+                    }
                 }
             }
         }
