@@ -49,7 +49,7 @@ report=$(awk '
         a = $1; sub(/:$/, "", a)
         if (c != fn) {
             key = fn SUBSEP c
-            if (!(key in seen)) { seen[key] = 1; callers[c] = callers[c] "\x1f" fn }
+            if (!(key in seen)) { seen[key] = 1; callers[c] = callers[c] "\x1f" fn; callees[fn] = callees[fn] "\x1f" c }
             sites[key] = sites[key] " " a
         }
     }
@@ -68,8 +68,10 @@ report=$(awk '
             printf "  %2d  %s\n        -> %s\n", depth[f], f, via[f]
             # Call sites in project code (not in core or the runtime): their
             # inlined source locations follow.
-            if (f !~ /^(<?core::|<?compiler_builtins|__rustc|_\$LT\$core|main$|__stext$)/)
-                print "SITES" sites[f SUBSEP via[f]]
+            if (f !~ /^(<?core::|<?compiler_builtins|__rustc|_\$LT\$core|main$|__stext$)/) {
+                m = split(callees[f], ce, "\x1f")
+                for (i = 2; i <= m; i++) if (ce[i] in depth) print "SITES" sites[f SUBSEP ce[i]]
+            }
         }
     }' <<<"$dis")
 while IFS= read -r line; do

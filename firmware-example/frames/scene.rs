@@ -40,13 +40,41 @@ struct Scene {
 
 const SCENES: [Scene; COUNT] = [
     // Straight ahead, centred, bright.
-    Scene { centre_top: 208, centre_bottom: 208, half_top: 42, half_bottom: 118, light: 256, weed_every: 0 },
+    Scene {
+        centre_top: 208,
+        centre_bottom: 208,
+        half_top: 42,
+        half_bottom: 118,
+        light: 256,
+        weed_every: 0,
+    },
     // Robot left of the row centre and turned: the corridor slants.
-    Scene { centre_top: 236, centre_bottom: 168, half_top: 40, half_bottom: 112, light: 240, weed_every: 900 },
+    Scene {
+        centre_top: 236,
+        centre_bottom: 168,
+        half_top: 40,
+        half_bottom: 112,
+        light: 240,
+        weed_every: 900,
+    },
     // Slanted the other way, overcast.
-    Scene { centre_top: 180, centre_bottom: 250, half_top: 46, half_bottom: 124, light: 170, weed_every: 400 },
+    Scene {
+        centre_top: 180,
+        centre_bottom: 250,
+        half_top: 46,
+        half_bottom: 124,
+        light: 170,
+        weed_every: 400,
+    },
     // Narrow corridor in dim light with weeds.
-    Scene { centre_top: 200, centre_bottom: 214, half_top: 30, half_bottom: 92, light: 120, weed_every: 250 },
+    Scene {
+        centre_top: 200,
+        centre_bottom: 214,
+        half_top: 30,
+        half_bottom: 92,
+        light: 120,
+        weed_every: 250,
+    },
 ];
 
 /// A well-mixed 32-bit hash of three coordinates (splitmix-style finaliser).
@@ -97,7 +125,11 @@ pub fn render(index: usize, out: &mut [u8]) {
             } else {
                 // Leaf green with per-leaf shade variation.
                 let leaf = (hash(f, x as u32 / 3, y as u32 / 3 + 30_000) % 60) as i32;
-                (40 + leaf / 3 + grain / 2, 120 + leaf + grain, 30 + leaf / 4 + grain / 2)
+                (
+                    40 + leaf / 3 + grain / 2,
+                    120 + leaf + grain,
+                    30 + leaf / 4 + grain / 2,
+                )
             };
             let rgb = [
                 clamp_u8(r * s.light / 256),

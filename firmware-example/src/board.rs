@@ -94,8 +94,25 @@ fn stack_bounds() -> (usize, usize) {
     )
 }
 
-/// Deepest stack use since boot, in bytes: the distance from the stack top
-/// to the lowest word whose paint has been scrubbed off.
+/// Paints the unused part of the stack again (below the caller's frame), so
+/// that [`stack_high_water`] afterwards measures only what follows.
+#[cfg(feature = "stages")]
+pub fn repaint_stack() {
+    let (lo, _) = stack_bounds();
+    // A margin below the current stack pointer for this function's own frame.
+    let sp = (cortex_m::register::msp::read() as usize).saturating_sub(64) & !3;
+    let mut addr = lo;
+    while addr < sp {
+        // SAFETY: word-aligned, inside the stack region and below the live
+        // part of the stack, which nothing uses.
+        unsafe { ptr::write_volatile(addr as *mut u32, PAINT) };
+        addr += 4;
+    }
+}
+
+/// Deepest stack use since boot (or the last [`repaint_stack`]), in bytes:
+/// the distance from the stack top to the lowest word whose paint has been
+/// scrubbed off.
 pub fn stack_high_water() -> usize {
     let (lo, hi) = stack_bounds();
     let mut addr = lo;

@@ -18,7 +18,6 @@ use core::fmt::Write as _;
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use goji_core::FrameView;
 
 /// Frame geometry, count and seeds, shared with the host renderer (whose
 /// `render` is unused here and dropped by the linker).
@@ -26,20 +25,35 @@ use goji_core::FrameView;
 #[allow(dead_code)]
 mod scene;
 
-use scene::{COUNT, FRAME_BYTES, HEIGHT, WIDTH};
+/// The detector call, shared with `build.rs` and the host test.
+#[path = "../frames/run.rs"]
+mod run;
 
-/// The test frames, in their own linker region (see `link/budget.x`): on a real
-/// board they do not exist, so they stay out of the flash budget.
+use goji_core::pipeline::Workspace;
+use scene::{COUNT, FRAME_BYTES};
+
+/// The test frames, in their own linker region (see `memory.x`): on a
+/// real board they do not exist, so they stay out of the flash budget.
 #[unsafe(link_section = ".goji_frames")]
 static FRAMES: [u8; FRAME_BYTES * COUNT] = *include_bytes!(concat!(env!("OUT_DIR"), "/frames.rgb"));
+
+/// The host's canonical detection line for each frame, from `build.rs`.
+static EXPECTED: [&str; COUNT] = include!(concat!(env!("OUT_DIR"), "/expected.rs"));
 
 /// The camera frame buffer: RAM, written once per frame as DMA would.
 static mut FRAME_BUF: [u8; FRAME_BYTES] = [0; FRAME_BYTES];
 
+/// Every buffer of the detector, in `.bss`.
+static mut WORKSPACE: Workspace = Workspace::new();
+
 #[entry]
 fn main() -> ! {
     let ok = run();
-    debug::exit(if ok { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
     #[allow(clippy::empty_loop)]
     loop {}
 }
@@ -51,9 +65,13 @@ fn run() -> bool {
     };
     let counter = board::Counter::start();
     // SAFETY: `run` is called once, from `main`, and no interrupt handler
-    // touches these statics, so this is the only reference ever made.
-    let frame_buf: &'static mut [u8; FRAME_BYTES] =
-        unsafe { &mut *core::ptr::addr_of_mut!(FRAME_BUF) };
+    // touches these statics, so these are the only references ever made.
+    let (frame_buf, ws): (&'static mut [u8; FRAME_BYTES], &'static mut Workspace) = unsafe {
+        (
+            &mut *core::ptr::addr_of_mut!(FRAME_BUF),
+            &mut *core::ptr::addr_of_mut!(WORKSPACE),
+        )
+    };
 
     const CAL_LOOPS: u32 = 1_000_000;
     let cal = board::calibrate(&counter, CAL_LOOPS);
@@ -64,36 +82,47 @@ fn run() -> bool {
         4 * CAL_LOOPS
     )
     .ok();
+    writeln!(out, "workspace bytes: {}", Workspace::BYTES).ok();
+    writeln!(out, "frame buffer bytes: {FRAME_BYTES}").ok();
 
     #[cfg(feature = "stages")]
-    {
-        let Some(first) = FRAMES.get(..FRAME_BYTES) else {
-            return false;
-        };
-        let Ok(frame) = FrameView::new(first, WIDTH, HEIGHT) else {
-            return false;
-        };
-        static WEIGHTS: goji_core::weights::Weights = goji_core::weights::Weights::colour_rule();
-        stages::profile(&mut out, &counter, &frame, &WEIGHTS);
+    if let Some(first) = FRAMES.get(..FRAME_BYTES) {
+        stages::profile(&mut out, &counter, ws, first);
+        stages::kernels(&mut out, &counter, first);
     }
 
+    let mut expected = EXPECTED.iter();
     let mut matched = 0usize;
+    let mut line: heapless::String<512> = heapless::String::new();
     for (i, src) in FRAMES.chunks_exact(FRAME_BYTES).enumerate() {
         let Ok(src) = <&[u8; FRAME_BYTES]>::try_from(src) else {
             return false;
         };
+        // What a camera DMA would do; not part of the measured time.
         *frame_buf = *src;
         let t0 = counter.ticks();
-        let res = FrameView::new(&frame_buf[..], WIDTH, HEIGHT);
+        let result = run::detect(ws, &frame_buf[..], i);
         let t1 = counter.ticks();
-        writeln!(out, "frame {i}: {:?}", res.map(|f| f.geometry())).ok();
+        line.clear();
+        // A line longer than the buffer is cut short and then mismatches.
+        let _ = match result {
+            Ok(d) => write!(line, "{d}"),
+            Err(e) => write!(line, "error: {e}"),
+        };
+        writeln!(out, "frame {i}: {line}").ok();
+        match expected.next() {
+            Some(&host) if host == line.as_str() => matched += 1,
+            host => {
+                let host = host.copied().unwrap_or("<none>");
+                writeln!(out, "frame {i} MISMATCH; host: {host}").ok();
+            }
+        }
         writeln!(
             out,
             "frame {i} insns: {}",
             board::Counter::insns_between(t0, t1)
         )
         .ok();
-        matched += 1;
     }
     writeln!(
         out,
