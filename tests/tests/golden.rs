@@ -1,0 +1,51 @@
+//! Golden vectors: fixed frames, weights and seeds give exact, pinned
+//! detections. A change here is a change of the detector's output on every
+//! platform: update the pins only on purpose, and say why in the commit.
+
+use goji_core::rng::SplitMix64;
+use goji_core::weights::Weights;
+use goji_core::{DetectorConfig, FrameView, HEIGHT, WIDTH, Workspace};
+use goji_tests::corridor_frame;
+
+fn detect(data: &[u8], cfg: &DetectorConfig, seed: u64) -> String {
+    let mut ws = Box::new(Workspace::new());
+    let frame = FrameView::new(data, WIDTH, HEIGHT).unwrap();
+    let d = ws
+        .detect(
+            &Weights::colour_rule(),
+            &frame,
+            cfg,
+            &mut SplitMix64::new(seed),
+            None,
+        )
+        .unwrap();
+    d.to_string()
+}
+
+#[test]
+fn straight_corridor_default() {
+    let data = corridor_frame((180.0, 236.0), (60.0, 356.0), 1);
+    assert_eq!(
+        detect(&data, &DetectorConfig::DEFAULT, 42),
+        GOLDEN_STRAIGHT_DEFAULT
+    );
+}
+
+#[test]
+fn leaning_corridor_paper() {
+    let data = corridor_frame((235.0, 285.0), (60.0, 240.0), 2);
+    assert_eq!(
+        detect(&data, &DetectorConfig::PAPER, 7),
+        GOLDEN_LEANING_PAPER
+    );
+}
+
+#[test]
+fn flat_frame_has_no_line() {
+    let data = vec![128u8; WIDTH * HEIGHT * 3];
+    let s = detect(&data, &DetectorConfig::DEFAULT, 1);
+    assert!(s.ends_with("no-line=flat-histogram"), "{s}");
+}
+
+const GOLDEN_STRAIGHT_DEFAULT: &str = "oct=11527,15102,17677,20233,22778,3833,6386,8954 line=13315,13316,13310,13306 fit=36414/36453 conf=254 gens=250 evals=10808 otsu=98/65509 plant=50098 soil=36426 ok";
+const GOLDEN_LEANING_PAPER: &str = "oct=14058,17839,17463,15991,15634,6096,6472,11795 line=15949,14629,11232,10865 fit=22414/24870 conf=192 gens=250 evals=10770 otsu=101/65450 plant=62694 soil=23826 ok";
