@@ -616,6 +616,13 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
     (template, inter)
 }
 
+/// The column of an accumulator: `acc >> k < 2^(32−k)`, at most 1024, so
+/// the clamp never bites; it is there because a saturating narrowing is one
+/// SSE2 `packssdw`, where a truncating one takes three instructions.
+fn col(acc: u32, k: u32) -> i16 {
+    ((acc >> k) as i32).clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
+}
+
 /// One band's row slots, padded to whole blocks of [`BLOCK`] rows.
 struct BandRows<'a> {
     start: &'a [i16],
@@ -635,8 +642,8 @@ fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i16, 0i16);
     for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
-        let a = ((al >> k) as i16).wrapping_add(1);
-        let b = (ar >> k) as i16;
+        let a = col(al, k).wrapping_add(1);
+        let b = col(ar, k);
         template += b.wrapping_sub(a).max(0) & live;
         inter += e.min(b).wrapping_sub(s.max(a)).max(0) & live;
         al = al.wrapping_add(sl);
@@ -653,7 +660,7 @@ fn side_sums(rows: &BandRows<'_>, edge: (u32, u32), k: u32, plus: i16) -> (i32, 
     let (mut acc, step) = edge;
     let (mut soil, mut cols) = (0i16, 0i16);
     for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
-        let x = ((acc >> k) as i16).wrapping_add(plus);
+        let x = col(acc, k).wrapping_add(plus);
         soil += x.max(s).min(e) - s;
         cols += x & live;
         acc = acc.wrapping_add(step);
