@@ -348,6 +348,9 @@ impl Mutation {
         while pos < len {
             let left = len - pos;
             let u = u64::from(rng.next_u32());
+            if u < self.survive.get(left as usize).copied().unwrap_or(0) {
+                break; // no flip in what is left: the likeliest draw
+            }
             let table = self.survive.get(1..=left as usize).unwrap_or(&[]);
             let gap = table.partition_point(|&t| u < t) as u32;
             if gap >= left {

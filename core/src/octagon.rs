@@ -233,6 +233,8 @@ pub struct SoilIndex {
     live: [i16; ROW_SLOTS],
     /// Bit y set: row y has more than one soil run (counted from `words`).
     multi: [u64; ROW_FLAG_WORDS],
+    /// Whether any bit of `multi` is set.
+    any_multi: bool,
     words: [u64; MASK_WORDS],
 }
 
@@ -346,6 +348,7 @@ impl SoilIndex {
             run_end: [0; ROW_SLOTS],
             live: live_slots(bands),
             multi: [0; ROW_FLAG_WORDS],
+            any_multi: false,
             words: [0; MASK_WORDS],
         }
     }
@@ -386,6 +389,7 @@ impl SoilIndex {
                 *re = e as i16;
             }
         }
+        self.any_multi = self.multi.iter().any(|&w| w != 0);
     }
 
     pub fn geometry(&self) -> Geometry {
@@ -579,8 +583,6 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
             (((acc >> s) as u32).wrapping_add(rows), (step >> s) as u32)
         };
         let ((la, lb), (ra, rb)) = (LEFT[k], RIGHT[k]);
-        let left = start((la, lb));
-        let right = start((ra, rb));
         let band = index.band_rows(k);
         let separable = x[ra] - x[la] >= one && x[rb] - x[lb] >= one;
         match cache.as_deref_mut() {
@@ -589,14 +591,15 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
                 let key = |side: u64, a: usize, b: usize| {
                     ((2 * k as u64 + side + 1) << 32) | ((x[a] as u64) << 16) | x[b] as u64
                 };
-                let side = |edge, plus| side_sums(&band, edge, k_bits, plus);
-                let (cl, xl) = memo.get_or(key(0, la, lb), || side(left, 1));
-                let (cr, xr) = memo.get_or(key(1, ra, rb), || side(right, 0));
+                // Set up a side only when the memo misses it.
+                let side = |ends, plus| side_sums(&band, start(ends), k_bits, plus);
+                let (cl, xl) = memo.get_or(key(0, la, lb), || side((la, lb), 1));
+                let (cr, xr) = memo.get_or(key(1, ra, rb), || side((ra, rb), 0));
                 template += xr - xl;
                 inter += cr - cl;
             }
             _ => {
-                let (t, i) = band_sums(&band, left, right, k_bits);
+                let (t, i) = band_sums(&band, start((la, lb)), start((ra, rb)), k_bits);
                 template += t;
                 inter += i;
             }
@@ -604,6 +607,9 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
     }
     let (template, mut inter) = (template as u32, inter as u32);
     // Multi-run rows were counted as soil-free above: add their overlap.
+    if !index.any_multi {
+        return (template, inter);
+    }
     for (wi, &word) in index.multi.iter().enumerate() {
         let mut bits = word;
         while bits != 0 {
