@@ -15,6 +15,12 @@
 //!    g = 1..=255, that `acc2` reaches — exactly `round(255·σ(z2))` of the
 //!    fixed-point `z2`, found by an 8-step branchless binary search.
 //!
+//! [`classify`] is the plain reference of these steps; [`segment`] runs the
+//! same integers rearranged for speed (see `Kernel`): bytes stay bytes, the
+//! index rounding rides in a padding lane, and six pixels share each pass
+//! over the weights. Integer sums do not depend on order and cannot
+//! overflow, so both give the same bits (tested per pixel).
+//!
 //! # Accuracy bound
 //!
 //! Against the float net it was quantised from (`f`, with
@@ -22,9 +28,16 @@
 //! `|classify(w, x) − round(255·f.forward(x))| ≤ `[`Weights::error_bound`]
 //! for every input. The bound follows from the weight rounding (½ LSB per
 //! weight), the table step and Q15 rounding, and `σ' ≤ ¼`, summed worst-case
-//! (see `error_bound`). For a net whose weights all lie within ±1 it is 1;
-//! within ±4 it is 5 (worst case; random nets of that size stay within 1 or
-//! 2, see the tests).
+//! (see `error_bound`). For a net whose weights and biases all lie within ±1
+//! it is 1; random nets with weights within ±4 get 2–4. Measured errors are
+//! smaller: over random nets of scale 0.5–8 and random inputs the tests see
+//! at most 1.
+//!
+//! # Speed
+//!
+//! `cargo bench -p goji-core --bench net`: see the numbers in the project's
+//! notes; on this project's x86-64 host a 416×208 frame takes about 4.4 ms
+//! (Full) and 1.1 ms (Half) on one core with the default target.
 //!
 //! The trained weights do not exist yet: the tests use [`Weights::colour_rule`]
 //! (hand-set) and random nets built in the tests.
@@ -102,14 +115,16 @@ pub fn segment(
     let kernel = Kernel::new(weights);
     match sub {
         Subsample::Full => {
-            for (y, out) in grey.chunks_exact_mut(w).enumerate() {
+            // `max(1)`: w >= MIN_WIDTH already; this keeps the zero-size
+            // panic of `chunks` out of the binary.
+            for (y, out) in grey.chunks_exact_mut(w.max(1)).enumerate() {
                 kernel.row(&window(frame, y), w, 1, out);
             }
         }
         Subsample::Half => {
             let mut samples = [0u8; MAX_WIDTH.div_ceil(2)];
             let samples = samples.get_mut(..w.div_ceil(2)).unwrap_or(&mut []);
-            for (y2, pair) in grey.chunks_mut(2 * w).enumerate() {
+            for (y2, pair) in grey.chunks_mut(2 * w.max(1)).enumerate() {
                 kernel.row(&window(frame, 2 * y2), w, 2, samples);
                 let (top, bottom) = pair.split_at_mut(w.min(pair.len()));
                 for (block, &v) in top.chunks_mut(2).zip(samples.iter()) {
@@ -128,7 +143,8 @@ pub fn segment(
 /// rounding offset (a zero lane of the padded layout, so it costs nothing).
 const ROUND_LANE: usize = BIAS_LANE + 1;
 
-/// Pixels [`Kernel`] evaluates together.
+/// Pixels [`Kernel`] evaluates together: 6 was fastest on x86-64 (SSE2),
+/// where 6 input vectors plus a weight row nearly fill the 16 registers.
 const GROUP: usize = 6;
 
 /// The net prepared for a frame. Same integers as [`eval`] (the reference),
@@ -199,6 +215,9 @@ impl Kernel {
             o.copy_from_slice(&self.pixels(&x));
         }
         let rest = groups.into_remainder();
+        if rest.is_empty() {
+            return;
+        }
         let first = n - rest.len();
         for (p, xp) in x.iter_mut().enumerate() {
             // Lanes past the row's end repeat its last sample.
@@ -281,8 +300,8 @@ fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [u8; LANES]) {
     }
 }
 
-/// The net on one padded input vector: the single arithmetic path that
-/// [`classify`] and [`segment`] share.
+/// The reference arithmetic on one padded input vector ([`classify`]'s
+/// path, written plainly); `Kernel` must match it bit for bit (tested).
 #[inline(always)]
 fn eval(weights: &Weights, x: &[i16; LANES]) -> u8 {
     let mut acc = [0i32; HIDDEN];
@@ -337,8 +356,8 @@ const LN2: f64 = core::f64::consts::LN_2;
 /// e^x for |x| <= 40, to within a few ulp.
 const fn exp_const(x: f64) -> f64 {
     // x = k·ln2 + r, |r| <= ln2/2; Cody–Waite split of ln2 keeps r exact.
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     let kf = x / LN2;
     let k = if kf < 0.0 {
         (kf - 0.5) as i32

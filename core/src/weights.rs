@@ -471,7 +471,10 @@ impl Writer<'_> {
     fn put(&mut self, bytes: &[u8]) {
         let end = self.pos.saturating_add(bytes.len());
         if let Some(dst) = self.out.get_mut(self.pos..end) {
-            dst.copy_from_slice(bytes);
+            // zip, not copy_from_slice: no length-mismatch panic path.
+            for (d, &b) in dst.iter_mut().zip(bytes) {
+                *d = b;
+            }
         }
         self.pos = end;
     }
