@@ -79,8 +79,10 @@ pub fn histogram_accumulate(hist: &mut [u32; 256], grey: &[u8]) {
 pub struct Otsu {
     /// Class "plant" is `grey > threshold`.
     pub threshold: u8,
-    /// η = σ_B²/σ_T² at the threshold, ×65536, rounded down (0 for an empty
-    /// or single-valued histogram, 65536 for two spikes).
+    /// η = σ_B²/σ_T² at the threshold, ×65536, rounded down: 0 when there
+    /// is no variance (empty or single-valued histogram), 65536 for two
+    /// spikes. A perfectly flat histogram (all bins equal) has η = 3/4
+    /// (49152), which is why η alone cannot say "two modes".
     pub separability_q16: u32,
     /// True only if the histogram really has two modes: η ≥
     /// [`MIN_SEPARABILITY_Q16`], valley ≤ [`MAX_VALLEY_Q16`] and minor class
