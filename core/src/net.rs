@@ -33,11 +33,16 @@
 //! smaller: over random nets of scale 0.5–8 and random inputs the tests see
 //! at most 1.
 //!
-//! # Speed
+//! # Speed and memory
 //!
-//! `cargo bench -p goji-core --bench net`: see the numbers in the project's
-//! notes; on this project's x86-64 host a 416×208 frame takes about 4.4 ms
-//! (Full) and 1.1 ms (Half) on one core with the default target.
+//! On the development host (x86-64, default target, one core) a 416×208
+//! frame takes about 4.4 ms with [`Subsample::Full`] and 1.1 ms with
+//! [`Subsample::Half`] (best of repeated runs; `cargo bench -p goji-core
+//! --bench net` reports more on a busy machine). `-C target-cpu=x86-64-v3`
+//! is slower (≈5.7 ms): LLVM then widens the dot products to `i32` lanes,
+//! halving what each `vpmaddwd` does. [`segment`] uses about 2.6 KB of
+//! stack (a copy of the weights, one row of Half samples, six input
+//! vectors) and no other memory.
 //!
 //! The trained weights do not exist yet: the tests use [`Weights::colour_rule`]
 //! (hand-set) and random nets built in the tests.

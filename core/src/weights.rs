@@ -103,7 +103,7 @@ impl FloatWeights {
     }
 }
 
-/// Fixed-point 27-27-1 net (1,864 bytes, fine in a `static`).
+/// Fixed-point 27-27-1 net (1,786 bytes, fine in a `static`).
 ///
 /// Invariants (kept by every constructor): lanes past [`BIAS_LANE`] of each
 /// `w1` row are zero; shifts are within their ranges.
@@ -577,7 +577,7 @@ pub(crate) mod tests {
     fn blob_len_and_struct_size() {
         assert_eq!(Weights::BLOB_LEN, 1588);
         assert_eq!(CRC_OFFSET, 1584);
-        assert!(core::mem::size_of::<Weights>() <= 1792);
+        assert_eq!(core::mem::size_of::<Weights>(), 1786);
     }
 
     #[test]
