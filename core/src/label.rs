@@ -10,10 +10,11 @@
 //! the next fresh provisional label, and writes the runs it keeps. Only the
 //! region numbers of two rows of runs are stored between rows.
 //!
-//! Memory: [`Labeler`] is 26,648 bytes (8 KiB `u16` parents, 16 KiB `u32`
-//! areas, 2 × 512 `u16` run labels, a few scalars) on every target.
+//! Memory: [`Labeler`] is 18,456 bytes on every target: one 16 KiB table of
+//! `u32` entries packing a 12-bit link (union-find parent, later the region
+//! number) with a 20-bit area, 2 × 512 `u16` run labels and a few scalars.
 
-use crate::{Error, Geometry, MAX_WIDTH, Mask};
+use crate::{Error, Geometry, MAX_PIXELS, MAX_WIDTH, Mask};
 
 /// Capacity for provisional labels: runs with no set pixel directly above
 /// them. A mask that needs more gives [`Error::TooManyRegions`].
@@ -106,40 +107,72 @@ pub(crate) fn fill_run(row: &mut [u64], s: u32, e: u32) {
     }
 }
 
+/// Table entries: a link in the high bits, an area in the low ones. During
+/// pass 1 the link of label `i` is its union-find parent and the area field
+/// of a root is its region's area so far; after flattening, entry `i` holds
+/// the region number of label `i` *and*, independently, the area of region
+/// `i` (regions never outnumber labels, so both fit one table).
+const AREA_BITS: u32 = 20;
+const AREA_MASK: u32 = (1 << AREA_BITS) - 1;
+const _: () = assert!(MAX_LABELS <= 1 << (32 - AREA_BITS) && MAX_PIXELS <= AREA_MASK as usize);
+
+type Table = [u32; MAX_LABELS];
+
+#[inline]
+fn link(t: &Table, i: u16) -> u16 {
+    t.get(usize::from(i))
+        .map_or(i, |&e| (e >> AREA_BITS) as u16)
+}
+
+#[inline]
+fn set_link(t: &mut Table, i: u16, to: u16) {
+    if let Some(e) = t.get_mut(usize::from(i)) {
+        *e = (u32::from(to) << AREA_BITS) | (*e & AREA_MASK);
+    }
+}
+
+#[inline]
+fn area_of(t: &Table, i: usize) -> u32 {
+    t.get(i).map_or(0, |&e| e & AREA_MASK)
+}
+
+/// Adds to the area field; areas are bounded by the pixel count (< 2^20),
+/// the clamp only keeps a corrupted call from spilling into the link.
+#[inline]
+fn add_area(t: &mut Table, i: u16, n: u32) {
+    if let Some(e) = t.get_mut(usize::from(i)) {
+        let a = ((*e & AREA_MASK) + n.min(AREA_MASK)).min(AREA_MASK);
+        *e = (*e & !AREA_MASK) | a;
+    }
+}
+
 /// Root of `x` with path halving. Parents always point to smaller labels,
 /// so the walk ends.
 #[inline]
-fn find(parent: &mut [u16; MAX_LABELS], mut x: u16) -> u16 {
+fn find(t: &mut Table, mut x: u16) -> u16 {
     loop {
-        let p = parent.get(usize::from(x)).copied().unwrap_or(x);
-        if p == x {
+        let p = link(t, x);
+        if p >= x {
             return x;
         }
-        let gp = parent.get(usize::from(p)).copied().unwrap_or(p);
-        if let Some(slot) = parent.get_mut(usize::from(x)) {
-            *slot = gp;
-        }
+        let gp = link(t, p);
+        set_link(t, x, gp);
         x = gp;
     }
 }
 
 /// Unites the set of root `a` with that of `b`; the smaller label becomes
-/// the root (which keeps `parent[i] ≤ i`, needed by the flattening) and
+/// the root (which keeps `link(i) ≤ i`, needed by the flattening) and
 /// takes the area.
 #[inline]
-fn union(parent: &mut [u16; MAX_LABELS], area: &mut [u32; MAX_LABELS], a: u16, b: u16) -> u16 {
-    let b = find(parent, b);
+fn union(t: &mut Table, a: u16, b: u16) -> u16 {
+    let b = find(t, b);
     if a == b {
         return a;
     }
     let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-    if let Some(slot) = parent.get_mut(usize::from(hi)) {
-        *slot = lo;
-    }
-    let moved = area.get(usize::from(hi)).copied().unwrap_or(0);
-    if let Some(slot) = area.get_mut(usize::from(lo)) {
-        *slot = slot.saturating_add(moved);
-    }
+    set_link(t, hi, lo);
+    add_area(t, lo, area_of(t, usize::from(hi)));
     lo
 }
 
@@ -170,16 +203,13 @@ fn row_pair(rows: &mut [[u16; MAX_RUNS]; 2], y: usize) -> (&[u16; MAX_RUNS], &mu
 }
 
 /// Connected-component labeller with fixed tables only, so a firmware can
-/// keep it in a `static` (26,648 bytes; see the module docs).
+/// keep it in a `static` (18,456 bytes; see the module docs).
 ///
 /// Regions are numbered in raster order of their first pixel (topmost row,
 /// then leftmost column); [`Labeler::areas`] follows that order.
 pub struct Labeler {
-    /// Union-find parents during pass 1; after it, provisional label →
-    /// region number.
-    parent: [u16; MAX_LABELS],
-    /// Areas at roots during pass 1; after it, area of region `i` at `i`.
-    area: [u32; MAX_LABELS],
+    /// Links and areas (see [`AREA_BITS`]).
+    table: Table,
     /// Per-run labels of the previous and the current row.
     rows: [[u16; MAX_RUNS]; 2],
     fingerprint: u64,
@@ -209,8 +239,7 @@ impl Labeler {
     /// An empty labeller; `const` so it can initialise a `static`.
     pub const fn new() -> Self {
         Labeler {
-            parent: [0; MAX_LABELS],
-            area: [0; MAX_LABELS],
+            table: [0; MAX_LABELS],
             rows: [[0; MAX_RUNS]; 2],
             fingerprint: 0,
             geometry: None,
@@ -225,9 +254,7 @@ impl Labeler {
         self.geometry = None;
         self.provisional = 0;
         self.regions = 0;
-        let Labeler {
-            parent, area, rows, ..
-        } = self;
+        let Labeler { table, rows, .. } = self;
         let mut count = 0usize;
         for y in 0..mask.height() {
             let (prev_lab, cur_lab) = row_pair(rows, y);
@@ -247,8 +274,8 @@ impl Labeler {
                     }
                     let l = prev_lab.get(pj).copied().unwrap_or(0);
                     lab = Some(match lab {
-                        None => find(parent, l),
-                        Some(a) => union(parent, area, a, l),
+                        None => find(table, l),
+                        Some(a) => union(table, a, l),
                     });
                     if pe > e {
                         break; // may touch the next run too
@@ -265,40 +292,37 @@ impl Labeler {
                             });
                         }
                         let r = count as u16;
-                        if let (Some(pp), Some(aa)) = (parent.get_mut(count), area.get_mut(count)) {
-                            *pp = r;
-                            *aa = 0;
+                        if let Some(entry) = table.get_mut(count) {
+                            *entry = u32::from(r) << AREA_BITS; // own root, area 0
                         }
                         count += 1;
                         r
                     }
                 };
-                if let Some(a) = area.get_mut(usize::from(root)) {
-                    *a = a.saturating_add(e - s);
-                }
+                add_area(table, root, e - s);
                 if let Some(slot) = cur_lab.get_mut(cj) {
                     *slot = root;
                 }
             }
         }
-        // Flatten: parent[i] ≤ i, so one ascending pass turns every label
-        // into its dense region number and packs the roots' areas.
+        // Flatten: link(i) ≤ i, so one ascending pass turns every label's
+        // link into its dense region number (labels below i are done) and
+        // moves each root's area to its region's entry (regions ≤ labels, so
+        // that entry is at or below i: done with too).
         let mut regions = 0u16;
-        for i in 0..count {
-            let p = parent.get(i).copied().unwrap_or(0);
-            let v = if usize::from(p) < i {
-                parent.get(usize::from(p)).copied().unwrap_or(0)
+        for i in 0..count as u16 {
+            let p = link(table, i);
+            let region = if p < i {
+                link(table, p)
             } else {
-                let a = area.get(i).copied().unwrap_or(0);
-                if let Some(slot) = area.get_mut(usize::from(regions)) {
-                    *slot = a;
+                let a = area_of(table, usize::from(i));
+                if let Some(e) = table.get_mut(usize::from(regions)) {
+                    *e = (*e & !AREA_MASK) | a;
                 }
                 regions += 1;
                 regions - 1
             };
-            if let Some(slot) = parent.get_mut(i) {
-                *slot = v;
-            }
+            set_link(table, i, region);
         }
         self.fingerprint = fingerprint(mask);
         self.geometry = Some(mask.geometry());
@@ -319,11 +343,11 @@ impl Labeler {
 
     /// Areas of the regions, in raster order of each region's first pixel.
     pub fn areas(&self) -> impl Iterator<Item = u32> + '_ {
-        self.area
+        self.table
             .get(..self.region_count())
             .unwrap_or(&[])
             .iter()
-            .copied()
+            .map(|&e| e & AREA_MASK)
     }
 
     /// The `k`-th largest area (`k = 1` is the largest; equal areas count
@@ -382,9 +406,7 @@ impl Labeler {
             return Ok(());
         }
         let provisional = self.provisional as usize;
-        let Labeler {
-            parent, area, rows, ..
-        } = self;
+        let Labeler { table, rows, .. } = self;
         let mut next = 0usize; // the next fresh provisional label, as in pass 1
         for y in 0..mask.height() {
             let (prev_reg, cur_reg) = row_pair(rows, y);
@@ -423,10 +445,10 @@ impl Labeler {
                             ));
                         }
                         next += 1;
-                        parent.get(next - 1).copied().unwrap_or(0)
+                        link(table, (next - 1) as u16)
                     }
                 };
-                if area.get(usize::from(r)).is_some_and(|&a| a >= min_area) {
+                if area_of(table, usize::from(r)) >= min_area {
                     fill_run(dst, s, e);
                 }
                 if let Some(slot) = cur_reg.get_mut(cj) {
@@ -523,7 +545,7 @@ mod tests {
 
     #[test]
     fn labeler_is_small_and_const() {
-        assert_eq!(core::mem::size_of::<Labeler>(), 26_648);
+        assert_eq!(core::mem::size_of::<Labeler>(), 18_456);
         static _IN_A_STATIC: Labeler = Labeler::new();
     }
 
@@ -703,6 +725,11 @@ mod tests {
         let (l, n) = labelled(&m);
         assert_eq!(n, 1);
         assert_eq!(l.kth_largest_area(1), Some(900));
+        // The largest possible area fits the table's 20-bit field.
+        let mut full = Mask::default();
+        full.fill(true);
+        let (l, _) = labelled(&full);
+        assert_eq!(l.areas().collect::<Vec<_>>(), [86_528]);
     }
 
     proptest! {
