@@ -43,7 +43,7 @@ pub const MAX_BITS: u8 = 16;
 const GENES: usize = 8;
 const Q16_ONE: u32 = 1 << 16;
 /// Direct-mapped fitness cache slots (a power of two).
-const CACHE_SLOTS: usize = 256;
+const CACHE_SLOTS: usize = 64;
 const CACHE_SHIFT: u32 = 64 - CACHE_SLOTS.trailing_zeros();
 
 /// Stop when the best fitness has not improved by `min_gain_q16` (IoU ×
@@ -133,10 +133,10 @@ impl GaConfig {
         if self.min_q6 < 0 {
             return bad("GA parameter minimum must be >= 0");
         }
-        if let Some(es) = self.early_stop {
-            if es.patience == 0 || es.min_gain_q16 > Q16_ONE {
-                return bad("GA early stop needs patience >= 1 and a gain <= 1");
-            }
+        if let Some(es) = self.early_stop
+            && (es.patience == 0 || es.min_gain_q16 > Q16_ONE)
+        {
+            return bad("GA early stop needs patience >= 1 and a gain <= 1");
         }
         Ok(())
     }
@@ -190,7 +190,7 @@ struct Slot {
 }
 
 /// The GA's working memory: two generations, the chromosome cache and the
-/// segment memo, all fixed arrays (about 28.5 KiB, 16 KiB of it the memo;
+/// segment memo, all fixed arrays (about 14.8 KiB, 8 KiB of it the memo;
 /// `size_of::<Ga>()` is tested), so a firmware can keep it in a `static`.
 /// Reusable across runs and frames.
 #[derive(Debug, Clone)]
@@ -595,10 +595,11 @@ impl Ga {
         evals: &mut u32,
     ) -> Scored {
         let i = cache_slot(chrom);
-        if let Some(slot) = self.cache.get(i) {
-            if slot.used && slot.key == chrom {
-                return slot.scored;
-            }
+        if let Some(slot) = self.cache.get(i)
+            && slot.used
+            && slot.key == chrom
+        {
+            return slot.scored;
         }
         let s = Scored::of(iou_cached(index, &mut self.segments, &codec.decode(chrom)));
         *evals += 1;
@@ -660,8 +661,17 @@ mod tests {
     fn config_validation() {
         assert_eq!(GaConfig::DEFAULT.validate(), Ok(()));
         assert_eq!(GaConfig::PAPER.validate(), Ok(()));
-        assert!(GaConfig::DEFAULT.elitism && !GaConfig::PAPER.elitism);
-        assert_eq!(GaConfig::PAPER.early_stop, None);
+        let (d, p) = (GaConfig::DEFAULT, GaConfig::PAPER);
+        assert!(d.elitism && !p.elitism);
+        assert_eq!(p.early_stop, None);
+        assert_eq!(
+            GaConfig {
+                elitism: false,
+                ..d
+            },
+            p,
+            "DEFAULT = PAPER + elitism"
+        );
         let d = GaConfig::DEFAULT;
         let bad = [
             GaConfig { population: 0, ..d },
@@ -1018,6 +1028,6 @@ mod tests {
     #[test]
     fn workspace_size_is_documented() {
         let n = core::mem::size_of::<Ga>();
-        assert!((28_000..=29_700).contains(&n), "Ga is {n} bytes");
+        assert!((15_000..=15_400).contains(&n), "Ga is {n} bytes");
     }
 }

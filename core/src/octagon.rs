@@ -265,7 +265,7 @@ const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64, u32) {
     let b1 = h1 / 3 + 1; // first row with 3y > h1
     let b2 = 2 * h1 / 3 + 1; // first row with 3y > 2·h1
     let d = 128 * h1 as u64;
-    let recip = ((1u64 << RECIP_SHIFT) + d - 1) / d;
+    let recip = (1u64 << RECIP_SHIFT).div_ceil(d);
     let rows = [b1, b2 - b1, h - b2];
     let longest = if rows[0] > rows[1] { rows[0] } else { rows[1] };
     let longest = if longest > rows[2] { longest } else { rows[2] };
@@ -519,16 +519,23 @@ pub(crate) const SEG_SLOTS: usize = 1024;
 /// `b − a`. Each side's `(ΣC, Σx)` over the band depends on just two
 /// parameters, and GA children share most genes with their parents, so
 /// these sums are looked up by `(band, side, x_from, x_to)` rather than
-/// recomputed. Direct-mapped, 1024 slots × 16 B.
+/// recomputed. Direct-mapped, 1024 slots × 8 B.
 #[derive(Clone)]
 pub(crate) struct SegmentCache {
-    keys: [u64; SEG_SLOTS],
-    sums: [(i32, i32); SEG_SLOTS],
+    /// Tag (high 32 bits: valid bit + key bits the slot does not give) and
+    /// the two sums as `u16` (each `< 2^15`, see [`band_sums`]).
+    slots: [u64; SEG_SLOTS],
 }
+
+/// Keys: `(2·band + side + 1) << 32 | x_from << 16 | x_to`, below 2^35.
+const KEY_BITS: u32 = 35;
+const SEG_BITS: u32 = SEG_SLOTS.trailing_zeros();
+const TAG_VALID: u32 = 1 << 31;
+const _: () = assert!(KEY_BITS - SEG_BITS < 31);
 
 impl core::fmt::Debug for SegmentCache {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let used = self.keys.iter().filter(|&&k| k != 0).count();
+        let used = self.slots.iter().filter(|&&e| e != 0).count();
         f.debug_struct("SegmentCache").field("used", &used).finish()
     }
 }
@@ -536,27 +543,31 @@ impl core::fmt::Debug for SegmentCache {
 impl SegmentCache {
     pub(crate) const fn new() -> Self {
         SegmentCache {
-            keys: [0; SEG_SLOTS],
-            sums: [(0, 0); SEG_SLOTS],
+            slots: [0; SEG_SLOTS],
         }
     }
 
     pub(crate) fn clear(&mut self) {
-        self.keys = [0; SEG_SLOTS];
+        self.slots = [0; SEG_SLOTS];
     }
 
+    /// The sums for `key`, computed on a miss. Exact, not probabilistic:
+    /// multiplying by an odd constant mod 2^35 permutes the key space, the
+    /// slot is the top bits of the image and the tag keeps the rest, so a
+    /// (slot, tag) pair names one key.
     fn get_or(&mut self, key: u64, compute: impl FnOnce() -> (i32, i32)) -> (i32, i32) {
-        let slot =
-            (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - SEG_SLOTS.trailing_zeros())) as usize;
-        if let (Some(k), Some(v)) = (self.keys.get_mut(slot), self.sums.get_mut(slot)) {
-            if *k != key {
-                *k = key;
-                *v = compute();
-            }
-            *v
-        } else {
-            compute()
+        let mixed = key.wrapping_mul(0x9e37_79b9_7f4a_7c15) & ((1 << KEY_BITS) - 1);
+        let slot = (mixed >> (KEY_BITS - SEG_BITS)) as usize;
+        let tag = (mixed & ((1 << (KEY_BITS - SEG_BITS)) - 1)) as u32 | TAG_VALID;
+        let Some(entry) = self.slots.get_mut(slot) else {
+            return compute();
+        };
+        if (*entry >> 32) as u32 == tag {
+            return ((*entry & 0xffff) as i32, ((*entry >> 16) & 0xffff) as i32);
         }
+        let (a, b) = compute();
+        *entry = (u64::from(tag) << 32) | (u64::from(b as u16) << 16) | u64::from(a as u16);
+        (a, b)
     }
 }
 

@@ -101,8 +101,10 @@ mod tests {
         let mut c = SplitMix64::new(42);
         let mut bytes = [0u8; 11];
         c.fill_bytes(&mut bytes);
+        // rand_core fills whole words, and a tail of ≤ 4 bytes from next_u32.
         let mut d = SplitMix64::new(42);
-        let (w0, w1) = (d.next_u64().to_le_bytes(), d.next_u64().to_le_bytes());
+        let w0 = d.next_u64().to_le_bytes();
+        let w1 = ((d.next_u64() >> 32) as u32).to_le_bytes();
         assert_eq!(bytes[..8], w0);
         assert_eq!(bytes[8..], w1[..3]);
     }
