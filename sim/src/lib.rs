@@ -22,6 +22,7 @@ pub mod world;
 
 // Host tools.
 pub mod dataset;
+pub mod tools;
 
 pub use camera::{Camera, CameraPose, Intrinsics, Vec3};
 pub use error::SimError;

@@ -1,6 +1,9 @@
 //! The `goji` command line: one module per subcommand, each a thin layer over the library.
 
 pub mod dataset;
+pub mod detect;
+pub mod eval;
+pub mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -18,11 +21,20 @@ pub struct Cli {
 pub enum Command {
     /// Export labelled synthetic frames (DIR/NNNN.png, .mask.png, .line.json, .pose.json).
     Dataset(dataset::Args),
+    /// Train the 27-27-1 net on a labelled dataset, quantise, report float vs fixed-point precision.
+    Train(train::Args),
+    /// Run the whole pipeline on a labelled dataset: the paper's metrics and per-stage timings.
+    Eval(eval::Args),
+    /// Detect the navigation line in image files; overlays and JSON.
+    Detect(detect::Args),
 }
 
 /// Runs the parsed command; errors are printed by `main`.
-pub fn run(cli: Cli) -> Result<(), goji_sim::SimError> {
+pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
-        Command::Dataset(a) => dataset::run(a),
+        Command::Dataset(a) => Ok(dataset::run(a)?),
+        Command::Train(a) => Ok(train::run(a)?),
+        Command::Eval(a) => Ok(eval::run(a)?),
+        Command::Detect(a) => Ok(detect::run(a)?),
     }
 }

@@ -1,0 +1,164 @@
+//! `goji eval DIR`: the paper's metrics and per-stage timings on a labelled dataset.
+
+use goji_sim::tools::ToolError;
+use goji_sim::tools::eval::{ConfigChoice, EvalReport, evaluate, load_weights};
+use goji_sim::tools::images::{Split, load_frames, select};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+/// Options of `goji eval`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Dataset folder (NNNN.png + NNNN.mask.png [+ NNNN.line.json, split.json]).
+    pub dir: PathBuf,
+    /// Weights blob (default: the built-in weights).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Print one JSON object (with --config both: {"paper":{…},"default":{…}}).
+    #[arg(long)]
+    pub json: bool,
+    /// Pipeline: default, paper or both (side by side).
+    #[arg(long, default_value = "default")]
+    pub config: String,
+    /// Frames: all, train or test (the last two from split.json).
+    #[arg(long, default_value = "all")]
+    pub split: String,
+    /// Seed of the GA (per frame mixed with the frame's name).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+fn pct(v: f64) -> String {
+    format!("{:.2}%", 100.0 * v)
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.prec$}"))
+}
+
+fn table(reports: &[(&str, EvalReport)]) {
+    let mut head = format!("{:>8}", "image");
+    for (name, _) in reports {
+        head += &format!(
+            " | {:>7} {:>7} {:>7} {:>6} {:>6} {:>4}",
+            format!("{name:.7}"),
+            "quality",
+            "match",
+            "angle",
+            "offset",
+            "conf"
+        );
+    }
+    println!("{head}");
+    println!(
+        "{:>8}{}",
+        "",
+        " | precis. quality   match  (deg)   (px)     ".repeat(reports.len())
+    );
+    let Some((_, first)) = reports.first() else {
+        return;
+    };
+    for (i, img) in first.images.iter().enumerate() {
+        let mut row = format!("{:>8}", img.name);
+        for (_, r) in reports {
+            if let Some(m) = r.images.get(i) {
+                row += &format!(
+                    " | {:>7} {:>7} {:>7} {:>6} {:>6} {:>4}",
+                    pct(m.precision),
+                    pct(m.quality),
+                    pct(m.match_),
+                    opt(m.angle_err_deg, 2),
+                    opt(m.offset_err_px, 1),
+                    if m.confident { "yes" } else { "no" }
+                );
+            }
+        }
+        println!("{row}");
+    }
+    let mut row = format!("{:>8}", "mean");
+    for (_, r) in reports {
+        let conf = r.images.iter().filter(|m| m.confident).count();
+        row += &format!(
+            " | {:>7} {:>7} {:>7} {:>6} {:>6} {:>4}",
+            pct(r.mean.precision),
+            pct(r.mean.quality),
+            pct(r.mean.match_),
+            opt(r.mean.angle_err_deg, 2),
+            opt(r.mean.offset_err_px, 1),
+            format!("{conf}/{}", r.images.len())
+        );
+    }
+    println!("{row}");
+    let mut row = format!("{:>8}", "median");
+    for (_, r) in reports {
+        row += &format!(
+            " | {:>7} {:>7} {:>7} {:>6} {:>6} {:>4}",
+            "",
+            "",
+            "",
+            opt(r.median.angle_err_deg, 2),
+            opt(r.median.offset_err_px, 1),
+            ""
+        );
+    }
+    println!("{row}");
+    for (name, r) in reports {
+        let t = r.timing_ns;
+        let ms = |v: u64| v as f64 / 1e6;
+        println!(
+            "{name}: median time per frame: net {:.2} ms, otsu {:.3} ms, denoise {:.2} ms, fit {:.2} ms, total {:.2} ms",
+            ms(t.net),
+            ms(t.otsu),
+            ms(t.denoise),
+            ms(t.fit),
+            ms(t.total)
+        );
+    }
+}
+
+/// Evaluates and prints.
+pub fn run(a: Args) -> Result<(), ToolError> {
+    let choice: ConfigChoice = a.config.parse()?;
+    let split: Split = a.split.parse()?;
+    let weights = load_weights(a.weights.as_deref())?;
+    let frames = load_frames(&select(&a.dir, split)?)?;
+    let configs = choice.configs();
+    let bar = ProgressBar::new((frames.len() * configs.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames {elapsed_precise}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut reports = Vec::new();
+    for (name, cfg) in &configs {
+        let r = evaluate(&frames, &weights, cfg, a.seed, &mut || bar.inc(1))?;
+        reports.push((*name, r));
+    }
+    bar.finish_and_clear();
+    if a.json {
+        let text = match reports.as_slice() {
+            [(_, r)] => serde_json::to_string(r),
+            many => {
+                let map: serde_json::Map<String, serde_json::Value> = many
+                    .iter()
+                    .map(|(n, r)| Ok(((*n).to_string(), serde_json::to_value(r)?)))
+                    .collect::<Result<_, serde_json::Error>>()
+                    .map_err(|e| ToolError::Option(format!("json: {e}")))?;
+                serde_json::to_string(&map)
+            }
+        }
+        .map_err(|e| ToolError::Option(format!("json: {e}")))?;
+        println!("{text}");
+    } else {
+        println!(
+            "{} frames of {} ({}), weights {}",
+            frames.len(),
+            a.dir.display(),
+            a.split,
+            a.weights
+                .as_ref()
+                .map_or_else(|| "built-in".to_string(), |p| p.display().to_string())
+        );
+        table(&reports);
+    }
+    Ok(())
+}

@@ -1,0 +1,315 @@
+//! Loading images and labelled datasets (the DESIGN.md layout) with errors that name the file.
+//!
+//! A dataset folder holds, per frame `STEM`: `STEM.png` or `STEM.jpg`/`.jpeg` (RGB), `STEM.mask.png`
+//! (grey, plant = non-zero) and optionally `STEM.line.json` (`{"rows":[…],"cols":[…]}`, optional
+//! `"visible":[…]`). A frame is any image whose stem is all digits (`0001`) or that has a mask
+//! beside it; an all-digit image without a mask, or a mask without an image, is an error, so a
+//! half-copied dataset is noticed instead of silently shrinking. Other images (`contact-sheet.png`)
+//! are ignored. `split.json` (`{"train":[stems],"test":[stems]}`), if present, names the split.
+
+use super::ToolError;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// An RGB888 image, row-major.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rgb {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width·height·3` bytes.
+    pub data: Vec<u8>,
+}
+
+/// Reads a PNG or JPEG file (format from its bytes, not its name) as RGB888.
+pub fn load_rgb(path: &Path) -> Result<Rgb, ToolError> {
+    let bytes = std::fs::read(path).map_err(|e| ToolError::io(path, e))?;
+    let img = image::load_from_memory(&bytes).map_err(|e| ToolError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let rgb = img.to_rgb8();
+    Ok(Rgb {
+        width: rgb.width() as usize,
+        height: rgb.height() as usize,
+        data: rgb.into_raw(),
+    })
+}
+
+/// Reads a label mask: any image type, converted to 8-bit grey; plant = non-zero.
+/// `expect` is the size of the image it labels; a different size is an error naming the mask.
+pub fn load_mask(path: &Path, expect: (usize, usize)) -> Result<Vec<bool>, ToolError> {
+    let bytes = std::fs::read(path).map_err(|e| ToolError::io(path, e))?;
+    let img = image::load_from_memory(&bytes).map_err(|e| ToolError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let grey = img.to_luma8();
+    let got = (grey.width() as usize, grey.height() as usize);
+    if got != expect {
+        return Err(ToolError::dataset(
+            path,
+            format!(
+                "mask is {}x{} but its image is {}x{}",
+                got.0, got.1, expect.0, expect.1
+            ),
+        ));
+    }
+    Ok(grey.into_raw().into_iter().map(|v| v != 0).collect())
+}
+
+/// The true navigation line of a frame: points (row, col), only the visible ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrueLine {
+    /// Visible (row, col) points, top to bottom.
+    pub points: Vec<(f64, f64)>,
+}
+
+#[derive(serde::Deserialize)]
+struct LineFile {
+    rows: Vec<f64>,
+    cols: Vec<f64>,
+    #[serde(default)]
+    visible: Option<Vec<bool>>,
+}
+
+/// Reads `STEM.line.json`; invisible points (the simulator extrapolates them) are dropped.
+pub fn load_line(path: &Path) -> Result<TrueLine, ToolError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ToolError::io(path, e))?;
+    let f: LineFile = serde_json::from_str(&text)
+        .map_err(|e| ToolError::dataset(path, format!("bad line file: {e}")))?;
+    if f.rows.len() != f.cols.len() || f.visible.as_ref().is_some_and(|v| v.len() != f.rows.len()) {
+        return Err(ToolError::dataset(
+            path,
+            "rows, cols and visible must have the same length",
+        ));
+    }
+    if f.rows.iter().chain(&f.cols).any(|v| !v.is_finite()) {
+        return Err(ToolError::dataset(path, "non-finite row or column"));
+    }
+    let points = f
+        .rows
+        .iter()
+        .zip(&f.cols)
+        .enumerate()
+        .filter(|(i, _)| {
+            f.visible
+                .as_ref()
+                .is_none_or(|v| v.get(*i).copied().unwrap_or(false))
+        })
+        .map(|(_, (&r, &c))| (r, c))
+        .collect();
+    Ok(TrueLine { points })
+}
+
+/// The files of one labelled frame.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FrameFiles {
+    /// The stem, e.g. `0001`.
+    pub name: String,
+    /// The RGB image.
+    pub image: PathBuf,
+    /// The mask.
+    pub mask: PathBuf,
+    /// The true line, if the file exists.
+    pub line: Option<PathBuf>,
+}
+
+/// One labelled frame in memory.
+#[derive(Debug, Clone)]
+pub struct Labelled {
+    /// Its files.
+    pub files: FrameFiles,
+    /// The image.
+    pub rgb: Rgb,
+    /// Plant = true, row-major, `width·height`.
+    pub plant: Vec<bool>,
+    /// The true line, if known.
+    pub line: Option<TrueLine>,
+}
+
+/// Which frames of a dataset to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Split {
+    /// Every frame.
+    All,
+    /// `split.json`'s "train" list.
+    Train,
+    /// `split.json`'s "test" list.
+    Test,
+}
+
+impl std::str::FromStr for Split {
+    type Err = ToolError;
+    fn from_str(s: &str) -> Result<Self, ToolError> {
+        match s {
+            "all" => Ok(Split::All),
+            "train" => Ok(Split::Train),
+            "test" => Ok(Split::Test),
+            _ => Err(ToolError::Option(format!(
+                "--split must be all, train or test, got {s:?}"
+            ))),
+        }
+    }
+}
+
+const IMAGE_EXTS: [&str; 3] = ["png", "jpg", "jpeg"];
+
+/// Lists the labelled frames of `dir`, sorted by name. Errors: unreadable folder, no frames, an
+/// all-digit image without a mask, a mask without an image.
+pub fn list_dataset(dir: &Path) -> Result<Vec<FrameFiles>, ToolError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| ToolError::io(dir, e))?;
+    let mut images: BTreeMap<String, PathBuf> = BTreeMap::new();
+    let mut masks: BTreeMap<String, PathBuf> = BTreeMap::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| ToolError::io(dir, e))?;
+        let path = entry.path();
+        if !path.is_file() {
+            continue;
+        }
+        let Some(file) = path.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
+        if let Some(stem) = file.strip_suffix(".mask.png") {
+            masks.insert(stem.to_string(), path.clone());
+            continue;
+        }
+        let Some((stem, ext)) = file.rsplit_once('.') else {
+            continue;
+        };
+        if IMAGE_EXTS.contains(&ext.to_ascii_lowercase().as_str()) && !stem.contains('.') {
+            if let Some(prev) = images.insert(stem.to_string(), path.clone()) {
+                return Err(ToolError::dataset(
+                    &path,
+                    format!("two images for frame {stem}: also {}", prev.display()),
+                ));
+            }
+        }
+    }
+    for (stem, mask) in &masks {
+        if !images.contains_key(stem) {
+            return Err(ToolError::dataset(mask, "mask without an image"));
+        }
+    }
+    let mut out = Vec::new();
+    for (stem, image) in images {
+        let digits = !stem.is_empty() && stem.bytes().all(|b| b.is_ascii_digit());
+        let Some(mask) = masks.get(&stem) else {
+            if digits {
+                return Err(ToolError::dataset(
+                    &image,
+                    format!("missing mask {stem}.mask.png"),
+                ));
+            }
+            continue;
+        };
+        let line = dir.join(format!("{stem}.line.json"));
+        out.push(FrameFiles {
+            name: stem,
+            image,
+            mask: mask.clone(),
+            line: line.is_file().then_some(line),
+        });
+    }
+    if out.is_empty() {
+        return Err(ToolError::dataset(
+            dir,
+            "no labelled frames (expected NNNN.png or NNNN.jpg with NNNN.mask.png)",
+        ));
+    }
+    Ok(out)
+}
+
+#[derive(serde::Deserialize)]
+struct SplitFile {
+    train: Vec<String>,
+    test: Vec<String>,
+}
+
+/// Reads `dir/split.json` if it exists: (train, test) stems.
+pub fn load_split(dir: &Path) -> Result<Option<(Vec<String>, Vec<String>)>, ToolError> {
+    let path = dir.join("split.json");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| ToolError::io(&path, e))?;
+    let s: SplitFile = serde_json::from_str(&text)
+        .map_err(|e| ToolError::dataset(&path, format!("bad split file: {e}")))?;
+    Ok(Some((s.train, s.test)))
+}
+
+/// The frames of `split` (All needs no split file; Train/Test do, and every name they list must
+/// exist).
+pub fn select(dir: &Path, split: Split) -> Result<Vec<FrameFiles>, ToolError> {
+    let all = list_dataset(dir)?;
+    let names = match (split, load_split(dir)?) {
+        (Split::All, _) => return Ok(all),
+        (_, None) => {
+            return Err(ToolError::dataset(
+                dir,
+                "--split train/test needs split.json in the dataset folder",
+            ));
+        }
+        (Split::Train, Some((train, _))) => train,
+        (Split::Test, Some((_, test))) => test,
+    };
+    let mut out = Vec::with_capacity(names.len());
+    for n in &names {
+        match all.iter().find(|f| &f.name == n) {
+            Some(f) => out.push(f.clone()),
+            None => {
+                return Err(ToolError::dataset(
+                    &dir.join("split.json"),
+                    format!("lists frame {n}, which has no image and mask"),
+                ));
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(ToolError::dataset(
+            &dir.join("split.json"),
+            "the selected split is empty",
+        ));
+    }
+    Ok(out)
+}
+
+/// Loads one frame's image, mask and line, checking that they agree.
+pub fn load_frame(files: &FrameFiles) -> Result<Labelled, ToolError> {
+    let rgb = load_rgb(&files.image)?;
+    let plant = load_mask(&files.mask, (rgb.width, rgb.height))?;
+    let line = files.line.as_deref().map(load_line).transpose()?;
+    Ok(Labelled {
+        files: files.clone(),
+        rgb,
+        plant,
+        line,
+    })
+}
+
+/// Loads frames, requiring every one to have the size of the first (the net and the metrics are
+/// per geometry).
+pub fn load_frames(files: &[FrameFiles]) -> Result<Vec<Labelled>, ToolError> {
+    let mut out: Vec<Labelled> = Vec::with_capacity(files.len());
+    for f in files {
+        let l = load_frame(f)?;
+        if let Some(first) = out.first()
+            && (first.rgb.width, first.rgb.height) != (l.rgb.width, l.rgb.height)
+        {
+            return Err(ToolError::dataset(
+                &f.image,
+                format!(
+                    "image is {}x{} but {} is {}x{}",
+                    l.rgb.width,
+                    l.rgb.height,
+                    first.files.image.display(),
+                    first.rgb.width,
+                    first.rgb.height
+                ),
+            ));
+        }
+        out.push(l);
+    }
+    Ok(out)
+}
