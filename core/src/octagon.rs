@@ -857,6 +857,37 @@ mod tests {
     }
 
     #[test]
+    fn memo_never_confuses_keys() {
+        // Keys crowd 1024 slots: every answer must be the key's own value
+        // (recomputed on a miss), never another key's that shares a slot.
+        let mut memo = SegmentCache::new();
+        let mut r = SplitMix64::new(5);
+        let value = |key: u64| ((key % 32_749) as i32, ((key >> 7) % 32_719) as i32);
+        let keys: std::vec::Vec<u64> = (0..5_000)
+            .map(|_| ((1 + r.next_u64() % 6) << 32) | (r.next_u64() & 0xffff_ffff))
+            .collect();
+        let mut hits = 0;
+        for i in 0..100_000 {
+            let key = keys[(r.next_u64() % 5_000) as usize ^ (i % 2)];
+            let mut computed = false;
+            let got = memo.get_or(key, || {
+                computed = true;
+                value(key)
+            });
+            assert_eq!(got, value(key), "{key:#x}");
+            hits += u32::from(!computed);
+        }
+        assert!(hits > 10_000, "{hits} hits");
+        memo.clear();
+        let mut computed = false;
+        let _ = memo.get_or(keys[0], || {
+            computed = true;
+            value(keys[0])
+        });
+        assert!(computed, "cleared memo must miss");
+    }
+
+    #[test]
     fn index_size_is_documented() {
         let n = core::mem::size_of::<SoilIndex>();
         assert!((14_800..=15_100).contains(&n), "SoilIndex is {n} bytes");
