@@ -433,7 +433,7 @@ impl Ga {
 
         // Initial population: warm seeds first, the rest uniformly random.
         let warm_chrom = warm.map(|o| codec.encode(o));
-        let warm_mutation = Mutation::new(cfg.warm_mutation_q16);
+        let warm_mutation = warm.map(|_| Mutation::new(cfg.warm_mutation_q16));
         let n_warm = match warm_chrom {
             Some(_) => ((n as u64 * u64::from(cfg.warm_share_q16)) >> 16).clamp(1, n as u64),
             None => 0,
@@ -441,7 +441,7 @@ impl Ga {
         for i in 0..n {
             let chrom = match warm_chrom {
                 Some(w) if i == 0 => w,
-                Some(w) if i < n_warm => w ^ warm_mutation.mask(rng, len),
+                Some(w) if i < n_warm => w ^ warm_mutation.as_ref().map_or(0, |m| m.mask(rng, len)),
                 _ => random_chrom(rng, &codec),
             };
             let s = self.evaluate(chrom, &codec, index, &mut evals);

@@ -4,11 +4,14 @@
 //! The GA evaluates ~12,500 templates per frame, so the template is never
 //! drawn: [`SoilIndex`] keeps, for every row, the soil run `[start, end)`
 //! when the row's soil is one run (the usual case after denoising), and the
-//! mask's words for the other rows. [`iou`] walks the rows once, with each
-//! boundary column computed by an exact integer reciprocal (one add and one
-//! shift per row, no division), and adds the few multi-run rows with
-//! popcounts. [`iou_by_raster`] is the slow per-pixel definition both are
-//! tested against.
+//! mask's words for the other rows. [`iou`] walks the rows once per band,
+//! each boundary column stepped in a 32-bit accumulator (one add and one
+//! shift per row, no division; exact by a bound checked for every valid
+//! geometry), in branch-free `i16` lanes that vectorise, and adds the few
+//! multi-run rows with popcounts. For the GA, a memo of per-band boundary
+//! sums (`SegmentCache`) skips the sides a child shares with earlier
+//! individuals. [`iou_by_raster`] is the slow per-pixel definition both are
+//! tested against (proptest, exact equality).
 //!
 //! Geometry: column x in `0..W`, row y in `0..H`, top to bottom. Vertex rows
 //! are `0, (H−1)/3, 2(H−1)/3, H−1`, kept in exact thirds for any height.
@@ -207,9 +210,10 @@ const ROW_SLOTS: usize = MAX_HEIGHT + 3 * BLOCK;
 ///
 /// Size: the mask's words (11,648 B) + three `i16` per row slot (run
 /// start, end and a live-row mask, 3 × 1,072 B) + 64 B of multi-run row
-/// flags + a small header ≈ 14.6 KiB (`size_of::<SoilIndex>()` is tested). The words cannot be dropped: an
-/// exact count for *any* mask needs its 86,528 bits, so no index under
-/// ~10.6 KiB can be exact; rows with one run never touch them.
+/// flags + a small header ≈ 14.6 KiB (`size_of::<SoilIndex>()` is tested).
+/// The words cannot be dropped: an exact count for *any* mask needs its
+/// 86,528 bits, so no index under ~10.6 KiB can be exact; rows with one run
+/// never touch them.
 #[derive(Clone)]
 pub struct SoilIndex {
     geometry: Geometry,
