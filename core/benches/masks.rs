@@ -157,20 +157,10 @@ fn benches(c: &mut Criterion) {
     g.bench_function("label_only_closed_plant", |b| {
         b.iter(|| labeler.label(black_box(&closed)))
     });
-    let mut tmp2 = Mask::default();
     g.bench_function("paper_denoise_r8", |b| {
-        b.iter(|| {
-            paper_denoise(
-                black_box(&plant),
-                8,
-                &mut labeler,
-                &mut tmp,
-                &mut tmp2,
-                &mut soil,
-            )
-        })
+        b.iter(|| paper_denoise(black_box(&plant), 8, &mut labeler, &mut tmp, &mut soil))
     });
-    let stats = paper_denoise(&plant, 8, &mut labeler, &mut tmp, &mut tmp2, &mut soil).unwrap();
+    let stats = paper_denoise(&plant, 8, &mut labeler, &mut tmp, &mut soil).unwrap();
     g.bench_function("edges", |b| b.iter(|| edges(black_box(&soil), &mut out)));
     g.finish();
     eprintln!("scene: {o:?}\nscene (confident): {oc:?}\nscene: {stats:?}");

@@ -41,31 +41,32 @@ pub struct DenoiseStats {
 /// 2nd-largest area → invert → keep soil regions ≥ largest → `soil`
 /// (soil = 1).
 ///
-/// `tmp` and `tmp2` are scratch; `tmp` ends holding the kept plant regions
-/// inverted (soil candidates) and `tmp2` the closed plant mask. All outputs
-/// take `plant`'s geometry. Errors: `radius > MAX_RADIUS` →
-/// [`Error::BadConfig`]; more provisional regions than the labeller holds →
-/// [`Error::TooManyRegions`].
+/// `tmp` is scratch (it ends holding the soil mask too); `soil` doubles as
+/// scratch on the way, so the pipeline needs only three masks (the
+/// workspace budget). All outputs take `plant`'s geometry. Errors: `radius >
+/// MAX_RADIUS` → [`Error::BadConfig`]; more provisional regions than the
+/// labeller holds → [`Error::TooManyRegions`].
 pub fn paper_denoise(
     plant: &Mask,
     radius: u8,
     labeler: &mut Labeler,
     tmp: &mut Mask,
-    tmp2: &mut Mask,
     soil: &mut Mask,
 ) -> Result<DenoiseStats, Error> {
-    close(plant, radius, tmp, tmp2)?;
-    let closed = &*tmp2;
-    let plant_regions = labeler.label(closed)?;
+    // Closed plant mask in `tmp` (`soil` is the closing's scratch).
+    close(plant, radius, soil, tmp)?;
+    let plant_regions = labeler.label(tmp)?;
     let plant_min_area = labeler
         .kth_largest_area(2)
         .or_else(|| labeler.kth_largest_area(1))
         .unwrap_or(0);
-    labeler.keep_min_area(closed, plant_min_area, tmp)?;
-    tmp.invert();
-    let soil_regions = labeler.label(tmp)?;
+    labeler.keep_min_area(tmp, plant_min_area, soil)?;
+    // Soil candidates: everything but the kept plant regions.
+    soil.invert();
+    let soil_regions = labeler.label(soil)?;
     let soil_min_area = labeler.kth_largest_area(1).unwrap_or(0);
-    labeler.keep_min_area(tmp, soil_min_area, soil)?;
+    labeler.keep_min_area(soil, soil_min_area, tmp)?;
+    soil.copy_from(tmp);
     Ok(DenoiseStats {
         plant_regions: plant_regions as u32,
         plant_min_area,
@@ -122,7 +123,6 @@ mod tests {
     struct Buffers {
         labeler: Labeler,
         tmp: Mask,
-        tmp2: Mask,
         soil: Mask,
     }
 
@@ -131,20 +131,12 @@ mod tests {
             Buffers {
                 labeler: Labeler::new(),
                 tmp: Mask::default(),
-                tmp2: Mask::default(),
                 soil: Mask::default(),
             }
         }
 
         fn run(&mut self, plant: &Mask, r: u8) -> Result<DenoiseStats, Error> {
-            paper_denoise(
-                plant,
-                r,
-                &mut self.labeler,
-                &mut self.tmp,
-                &mut self.tmp2,
-                &mut self.soil,
-            )
+            paper_denoise(plant, r, &mut self.labeler, &mut self.tmp, &mut self.soil)
         }
     }
 

@@ -171,7 +171,6 @@ pub struct Workspace {
     grey: [u8; MAX_PIXELS],
     plant: Mask,
     tmp: Mask,
-    tmp2: Mask,
     soil: Mask,
     labeler: Labeler,
     index: SoilIndex,
@@ -201,7 +200,6 @@ impl Workspace {
             grey: [0; MAX_PIXELS],
             plant: Mask::new(crate::Geometry::DEFAULT),
             tmp: Mask::new(crate::Geometry::DEFAULT),
-            tmp2: Mask::new(crate::Geometry::DEFAULT),
             soil: Mask::new(crate::Geometry::DEFAULT),
             labeler: Labeler::new(),
             index: SoilIndex::new(),
@@ -260,14 +258,12 @@ impl Workspace {
         otsu::threshold(grey, otsu.threshold, &mut self.plant)?;
         let plant_pixels = self.plant.count_ones();
         self.tmp.reset(geometry);
-        self.tmp2.reset(geometry);
         self.soil.reset(geometry);
         let denoise = denoise::paper_denoise(
             &self.plant,
             cfg.closing_radius,
             &mut self.labeler,
             &mut self.tmp,
-            &mut self.tmp2,
             &mut self.soil,
         )?;
         Ok(StageStats {
