@@ -246,7 +246,7 @@ impl Kernel {
                 *a += w2 * i64::from(self.hidden(row, x));
             }
         }
-        acc.map(|a| grey(a, self.shift2))
+        acc.map(|a| grey_fast(a, self.shift2))
     }
 
     /// One hidden unit's Q15 activation.
@@ -336,12 +336,47 @@ fn dot(a: &[i16; LANES], b: &[i16; LANES]) -> i32 {
         .fold(0i32, i32::wrapping_add)
 }
 
-/// Output grey level of the accumulator `acc2 = z2·2^(shift2+15)`.
+/// Output grey level of the accumulator `acc2 = z2·2^(shift2+15)`, by
+/// binary search over the thresholds (the reference).
 #[inline(always)]
 fn grey(acc2: i64, shift2: u8) -> u8 {
-    // To the thresholds' 2^-31 units; |acc2| < 2^36 and shift2 <= 16, so the
-    // result stays below 2^52.
-    let v = acc2 << 16u8.saturating_sub(shift2);
+    grey_search(grey_units(acc2, shift2))
+}
+
+/// The accumulator in the thresholds' 2^-31 units of `z2`; |acc2| < 2^36
+/// and shift2 <= 16, so the result stays below 2^52.
+#[inline(always)]
+fn grey_units(acc2: i64, shift2: u8) -> i64 {
+    acc2 << 16u8.saturating_sub(shift2)
+}
+
+/// Bucket width of the fast grey lookup: 2^-6 in `z2`. Thresholds are at
+/// least 4/255 > 2^-6 apart (`logit' >= 4`), so a bucket holds at most one.
+const GREY_BUCKET_SHIFT: u32 = 25;
+/// Buckets below zero: bucket 0 starts at z2 = -6.40625, under the lowest
+/// threshold (logit(0.5/255) ≈ -6.24).
+const GREY_BUCKET_OFFSET: i64 = 410;
+const GREY_BUCKETS: usize = 2 * GREY_BUCKET_OFFSET as usize;
+/// Grey level at the start of each bucket: thresholds at or below it.
+static GREY_START: [u8; GREY_BUCKETS] = grey_starts();
+
+/// Same result as [`grey`] with one table step and one compare instead of
+/// eight: the bucket's starting level, plus one if `v` passes the single
+/// threshold the bucket can hold.
+#[inline(always)]
+fn grey_fast(acc2: i64, shift2: u8) -> u8 {
+    let v = grey_units(acc2, shift2);
+    let b = ((v >> GREY_BUCKET_SHIFT) + GREY_BUCKET_OFFSET).clamp(0, GREY_BUCKETS as i64 - 1);
+    let start = GREY_START.get(b as usize).copied().unwrap_or(0);
+    let next = GREY_THRESHOLDS
+        .get(usize::from(start))
+        .copied()
+        .unwrap_or(i64::MAX);
+    start + u8::from(v >= next)
+}
+
+#[inline(always)]
+fn grey_search(v: i64) -> u8 {
     let mut g = 0usize;
     for step in [128usize, 64, 32, 16, 8, 4, 2, 1] {
         let t = GREY_THRESHOLDS
@@ -440,6 +475,22 @@ const fn sigmoid_table() -> [i16; SIG_LEN] {
     t
 }
 
+const fn grey_starts() -> [u8; GREY_BUCKETS] {
+    let thresholds = grey_thresholds();
+    let mut t = [0u8; GREY_BUCKETS];
+    let mut b = 0;
+    let mut g = 0;
+    while b < GREY_BUCKETS {
+        let start = (b as i64 - GREY_BUCKET_OFFSET) << GREY_BUCKET_SHIFT;
+        while g < 255 && thresholds[g] <= start {
+            g += 1;
+        }
+        t[b] = g as u8;
+        b += 1;
+    }
+    t
+}
+
 const fn grey_thresholds() -> [i64; 255] {
     let mut t = [0i64; 255];
     let mut g = 0;
@@ -521,6 +572,36 @@ mod tests {
         for shift2 in [0, 16] {
             assert_eq!(grey(-(1 << 36), shift2), 0);
             assert_eq!(grey(1 << 36, shift2), 255);
+        }
+    }
+
+    #[test]
+    fn grey_fast_equals_the_binary_search() {
+        // One threshold per bucket at most, as grey_fast assumes.
+        for pair in GREY_THRESHOLDS.windows(2) {
+            assert!(pair[1] - pair[0] > 1 << GREY_BUCKET_SHIFT);
+        }
+        assert!(GREY_THRESHOLDS[0] > -GREY_BUCKET_OFFSET << GREY_BUCKET_SHIFT);
+        assert!(GREY_THRESHOLDS[254] < GREY_BUCKET_OFFSET << GREY_BUCKET_SHIFT);
+        let mut values = std::vec![-(1i64 << 51), -1, 0, 1, 1 << 51];
+        for &t in &GREY_THRESHOLDS {
+            values.extend([t - 2, t - 1, t, t + 1, t + 2]);
+        }
+        for b in 0..=GREY_BUCKETS as i64 {
+            let start = (b - GREY_BUCKET_OFFSET) << GREY_BUCKET_SHIFT;
+            values.extend([start - 1, start, start + 1]);
+        }
+        let mut rng = TestRng(31);
+        values.extend((0..100_000).map(|_| (rng.next_u64() as i64) >> 29));
+        for &v in &values {
+            // shift2 = 16: grey_units is the identity.
+            assert_eq!(grey_fast(v, 16), grey(v, 16), "v = {v}");
+        }
+        for shift2 in [0u8, 5, 11] {
+            for &v in &values {
+                let acc2 = v >> 20;
+                assert_eq!(grey_fast(acc2, shift2), grey(acc2, shift2), "acc2 = {acc2}");
+            }
         }
     }
 
