@@ -5,12 +5,14 @@
 //! 1. Inputs: the 27 bytes of [`neighbourhood`] plus a constant 255 in the
 //!    bias lane, widened to a padded `[i16; LANES]`.
 //! 2. Hidden unit `j`: `acc = Σ w1[j][k]·x[k]`, an `i16×i16→i32` dot product
-//!    over 32 lanes (x86 `pmaddwd`, Cortex-M7 `SMLAD`); `acc = z·255·2^shift1`.
+//!    over 32 lanes, shaped for x86 `pmaddwd` and the Cortex-M7's `SMLAD`
+//!    (LLVM uses `pmaddwd` today; on thumbv7em it still emits one `SMLABB`
+//!    per product); `acc = z·255·2^shift1`.
 //! 3. Hidden sigmoid by lookup: `i = round(acc / 2^(shift1 − SIG_STEP_BITS))`,
 //!    clamped to ±[`SIG_HALF_RANGE`], picks `round(32768·σ(i / (255·2^SIG_STEP_BITS)))`
 //!    (capped at 32767) from a table built at compile time: a step of 1/510
 //!    in `z`, saturated beyond |z| ≈ 11.1.
-//! 4. Output: `acc2 = Σ w2[j]·h[j] + b2·2^15` in `i64` (`SMLALD` on the M7).
+//! 4. Output: `acc2 = Σ w2[j]·h[j] + b2·2^15` in `i64`.
 //! 5. Grey: the number of compile-time thresholds `logit((g − ½)/255)`,
 //!    g = 1..=255, that `acc2` reaches — exactly `round(255·σ(z2))` of the
 //!    fixed-point `z2`, found by an 8-step branchless binary search.
@@ -154,8 +156,8 @@ const GROUP: usize = 6;
 
 /// The net prepared for a frame. Same integers as [`eval`] (the reference),
 /// arranged for speed: inputs stay bytes (`u8×i16→i32` dot products over 32
-/// lanes, which LLVM turns into `pmaddwd` on x86; the M7 does the same with
-/// `UXTB16` + `SMLAD`), and the index rounding `+2^(drop-1)` rides in
+/// lanes, which LLVM turns into `pmaddwd` on x86; an M7 would unpack them
+/// with `UXTB16` for `SMLAD`), and the index rounding `+2^(drop-1)` rides in
 /// [`ROUND_LANE`] as `2^k · 2^(drop-1-k)`, exactly.
 struct Kernel {
     w1: [[i16; LANES]; HIDDEN],
@@ -727,7 +729,7 @@ mod tests {
         #[test]
         fn fixed_point_stays_within_error_bound(
             seed in any::<u64>(),
-            log_scale in -4.0f32..6.0,
+            log_scale in -6.0f32..13.0,
             inputs in proptest::collection::vec(any::<[u8; INPUTS]>(), 16),
         ) {
             let f = random_float_net(&mut TestRng(seed), libm::exp2f(log_scale));
