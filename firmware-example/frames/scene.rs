@@ -117,7 +117,7 @@ pub fn render(index: usize, out: &mut [u8]) {
                 && s.weed_every != 0
                 && hash(f, x as u32 / 4, y as u32 / 4 + 10_000) % s.weed_every < 16;
             // Gaps in the canopy show soil through the leaves.
-            let gap = !soil && hash(f, x as u32 / 8, y as u32 / 8 + 20_000) % 29 == 0;
+            let gap = !soil && hash(f, x as u32 / 8, y as u32 / 8 + 20_000).is_multiple_of(29);
             let (r, g, b) = if (soil && !weed) || gap {
                 // Brown soil, a little lighter towards the camera.
                 let base = 150 + yi / 8;

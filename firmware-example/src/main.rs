@@ -89,6 +89,9 @@ fn run() -> bool {
     if let Some(first) = FRAMES.get(..FRAME_BYTES) {
         stages::profile(&mut out, &counter, ws, first);
         stages::kernels(&mut out, &counter, first);
+        for (i, rgb) in FRAMES.chunks_exact(FRAME_BYTES).enumerate() {
+            stages::split(&mut out, &counter, ws, rgb, i);
+        }
     }
 
     let mut expected = EXPECTED.iter();

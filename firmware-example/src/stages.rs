@@ -34,6 +34,9 @@ pub fn profile(out: &mut impl Write, counter: &Counter, ws: &mut Workspace, rgb:
     };
     board::repaint_stack();
     let weights = &run::WEIGHTS;
+    // Subtract this from the stage figures: it is `profile`'s own frame
+    // (three masks and the closures), scrubbed before any stage runs.
+    report("(baseline)", counter.ticks(), true);
 
     let t = counter.ticks();
     let ok = net::segment(weights, &frame, Subsample::Half, &mut grey[..]).is_ok();
@@ -264,4 +267,35 @@ fn reference(w: &[i16; 28], bytes: &[u8; 28]) -> i32 {
         .zip(bytes)
         .map(|(&a, &b)| i32::from(a) * i32::from(b))
         .sum()
+}
+
+/// Frame `index` split in its two halves: segmentation + noise removal, and
+/// the template fit (soil index, GA, line), whose cost varies by frame.
+pub fn split(
+    out: &mut impl Write,
+    counter: &Counter,
+    ws: &mut Workspace,
+    rgb: &[u8],
+    index: usize,
+) {
+    let Ok(frame) = FrameView::new(rgb, scene::WIDTH, scene::HEIGHT) else {
+        return;
+    };
+    let t = counter.ticks();
+    let stats = ws.segment_and_denoise(&run::WEIGHTS, &frame, &run::CONFIG);
+    let seg = Counter::insns_between(t, counter.ticks());
+    let Ok(stats) = stats else {
+        writeln!(out, "stage split frame {index}: segment error").ok();
+        return;
+    };
+    let mut rng = SplitMix64::new(scene::seed(index));
+    let t = counter.ticks();
+    let fit = ws.fit(&run::CONFIG, stats, &mut rng, None, None);
+    let fit_insns = Counter::insns_between(t, counter.ticks());
+    let gens = fit.map(|d| d.generations).unwrap_or(0);
+    writeln!(
+        out,
+        "stage split frame {index}: net+otsu+denoise {seg} insns, fit {fit_insns} insns ({gens} generations)"
+    )
+    .ok();
 }
