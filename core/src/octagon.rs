@@ -264,13 +264,14 @@ impl Default for SoilIndex {
 /// (valid geometries have H ≥ 4).
 const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64, u32) {
     // (The padded slot layout follows from the band rows: see `slots`.)
+    // Saturating and ≥ 1 only so the code has no panic path (H ≥ 4 here).
     let h = g.height();
-    let h1 = h - 1;
+    let h1 = h.saturating_sub(1);
     let b1 = h1 / 3 + 1; // first row with 3y > h1
     let b2 = 2 * h1 / 3 + 1; // first row with 3y > 2·h1
-    let d = 128 * h1 as u64;
+    let d = 128 * (if h1 == 0 { 1 } else { h1 as u64 });
     let recip = (1u64 << RECIP_SHIFT).div_ceil(d);
-    let rows = [b1, b2 - b1, h - b2];
+    let rows = [b1, b2.saturating_sub(b1), h.saturating_sub(b2)];
     let longest = if rows[0] > rows[1] { rows[0] } else { rows[1] };
     let longest = if longest > rows[2] { longest } else { rows[2] };
     (
@@ -294,7 +295,7 @@ const fn band_params(g: Geometry) -> ([(u16, u16); 3], u64, u32) {
 /// `n·D·2^(44−K) + M_max·D < 2^44`. `F < W·2^K ≤ 2^32` picks K =
 /// 32 − ceil(log2 W). Returns K, or 0 when the inequality fails.
 const fn narrow_shift(width: u64, h1: u64, longest: u64) -> u32 {
-    let bits = 64 - (width - 1).leading_zeros();
+    let bits = 64 - width.saturating_sub(1).leading_zeros();
     if bits >= 32 {
         return 0;
     }
@@ -303,7 +304,7 @@ const fn narrow_shift(width: u64, h1: u64, longest: u64) -> u32 {
         return 0;
     }
     let d = 128 * h1 as u128;
-    let m_max = (2 * (width as u128 - 1) * 64 + 64) * h1 as u128;
+    let m_max = (2 * (width.saturating_sub(1) as u128) * 64 + 64) * h1 as u128;
     let lhs = longest as u128 * d * (1u128 << (RECIP_SHIFT - k)) + m_max * d;
     if lhs < 1u128 << RECIP_SHIFT { k } else { 0 }
 }
@@ -313,8 +314,8 @@ const fn slots(bands: [(u16, u16); 3]) -> [u16; 3] {
     const fn pad(n: u16) -> u16 {
         n.div_ceil(BLOCK as u16) * BLOCK as u16
     }
-    let s1 = pad(bands[0].1 - bands[0].0);
-    let s2 = s1 + pad(bands[1].1 - bands[1].0);
+    let s1 = pad(bands[0].1.saturating_sub(bands[0].0));
+    let s2 = s1.saturating_add(pad(bands[1].1.saturating_sub(bands[1].0)));
     [0, s1, s2]
 }
 
@@ -325,8 +326,11 @@ const fn live_slots(bands: [(u16, u16); 3]) -> [i16; ROW_SLOTS] {
     let mut k = 0;
     while k < 3 {
         let mut i = 0;
-        while i < (bands[k].1 - bands[k].0) as usize {
-            live[first[k] as usize + i] = -1;
+        while i < bands[k].1.saturating_sub(bands[k].0) as usize {
+            let slot = first[k] as usize + i;
+            if slot < ROW_SLOTS {
+                live[slot] = -1;
+            }
             i += 1;
         }
         k += 1;
