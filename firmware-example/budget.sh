@@ -8,9 +8,10 @@
 # `-icount shift=0` and reads the instruction counts and the stack high-water
 # mark it prints.
 #
-# Usage: firmware-example/budget.sh [--strict]
+# Usage: firmware-example/budget.sh [--strict] [--stages]
 #   --strict: exit non-zero when a goal is missed (default: report only;
 #   a failing firmware run always exits non-zero).
+#   --stages: also run the `stages` build and print instructions per stage.
 #
 # Time assumption, written down: 1 instruction = 1 cycle at 480 MHz. The
 # Cortex-M7 is dual-issue (best case ~0.5 cycles/instruction on straight
@@ -21,7 +22,14 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 strict=0
-[[ "${1:-}" == "--strict" ]] && strict=1
+stages=0
+for arg in "$@"; do
+    case "$arg" in
+        --strict) strict=1 ;;
+        --stages) stages=1 ;;
+        *) echo "budget: unknown option $arg" >&2; exit 2 ;;
+    esac
+done
 
 if command -v llvm-size >/dev/null 2>&1; then
     SIZE=llvm-size
@@ -93,6 +101,12 @@ while read -r idx insns; do
 done < <(sed -n 's/^frame \([0-9]*\) insns: \([0-9]*\).*/\1 \2/p' "$log")
 sed -n 's/^stage /    stage /p; s/^calibration: /  calibration: /p' "$log"
 grep -E '^result:' "$log" | sed 's/^/  /' || true
+
+if (( stages )); then
+    echo "  per stage (cargo run --release --features stages; stack figures include a baseline):"
+    timeout 900 cargo run --release --locked -q --features stages 2>/dev/null \
+        | sed -n 's/^stage /    /p' || echo "    (stages run failed)"
+fi
 
 if (( status != 0 )); then
     echo "budget: the firmware run failed (exit $status); its output:" >&2
