@@ -10,7 +10,7 @@
 //! the next fresh provisional label, and writes the runs it keeps. Only the
 //! region numbers of two rows of runs are stored between rows.
 //!
-//! Memory: [`Labeler`] is 18,456 bytes on every target: one 16 KiB table of
+//! Memory: [`Labeler`] is 10,264 bytes on every target: one 8 KiB table of
 //! `u32` entries packing a 12-bit link (union-find parent, later the region
 //! number) with a 20-bit area, 2 × 512 `u16` run labels and a few scalars.
 
@@ -18,7 +18,7 @@ use crate::{Error, Geometry, MAX_PIXELS, MAX_WIDTH, Mask};
 
 /// Capacity for provisional labels: runs with no set pixel directly above
 /// them. A mask that needs more gives [`Error::TooManyRegions`].
-pub const MAX_LABELS: usize = 4096;
+pub const MAX_LABELS: usize = 2048;
 
 /// Most runs one row can hold (alternating pixels in the widest row).
 const MAX_RUNS: usize = MAX_WIDTH.div_ceil(2);
@@ -203,7 +203,7 @@ fn row_pair(rows: &mut [[u16; MAX_RUNS]; 2], y: usize) -> (&[u16; MAX_RUNS], &mu
 }
 
 /// Connected-component labeller with fixed tables only, so a firmware can
-/// keep it in a `static` (18,456 bytes; see the module docs).
+/// keep it in a `static` (10,264 bytes; see the module docs).
 ///
 /// Regions are numbered in raster order of their first pixel (topmost row,
 /// then leftmost column); [`Labeler::areas`] follows that order.
@@ -545,7 +545,7 @@ mod tests {
 
     #[test]
     fn labeler_is_small_and_const() {
-        assert_eq!(core::mem::size_of::<Labeler>(), 18_456);
+        assert_eq!(core::mem::size_of::<Labeler>(), 10_264);
         static _IN_A_STATIC: Labeler = Labeler::new();
     }
 

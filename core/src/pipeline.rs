@@ -87,6 +87,9 @@ pub enum NoLine {
     PoorFit,
     /// The best octagon is not a corridor (crossed sides, outside the image).
     Implausible,
+    /// The plant mask breaks into more pieces than the labeller holds
+    /// (noise, a shattered image): nothing to fit.
+    Cluttered,
 }
 
 impl fmt::Display for NoLine {
@@ -96,6 +99,7 @@ impl fmt::Display for NoLine {
             NoLine::NoSoil => "no-soil",
             NoLine::PoorFit => "poor-fit",
             NoLine::Implausible => "implausible",
+            NoLine::Cluttered => "cluttered",
         })
     }
 }
@@ -109,6 +113,9 @@ pub struct StageStats {
     pub plant_pixels: u32,
     /// Soil pixels after noise removal.
     pub soil_pixels: u32,
+    /// Noise removal gave up: more regions than the labeller holds. The soil
+    /// mask is then empty.
+    pub cluttered: bool,
 }
 
 /// One frame's result.
@@ -259,18 +266,27 @@ impl Workspace {
         let plant_pixels = self.plant.count_ones();
         self.tmp.reset(geometry);
         self.soil.reset(geometry);
-        let denoise = denoise::paper_denoise(
+        let denoised = denoise::paper_denoise(
             &self.plant,
             cfg.closing_radius,
             &mut self.labeler,
             &mut self.tmp,
             &mut self.soil,
-        )?;
+        );
+        let (denoise, cluttered) = match denoised {
+            Ok(stats) => (stats, false),
+            Err(Error::TooManyRegions { .. }) => {
+                self.soil.reset(geometry);
+                (DenoiseStats::default(), true)
+            }
+            Err(e) => return Err(e),
+        };
         Ok(StageStats {
             otsu,
             denoise,
             plant_pixels,
             soil_pixels: self.soil.count_ones(),
+            cluttered,
         })
     }
 
@@ -284,6 +300,30 @@ impl Workspace {
         observer: Option<&mut dyn FnMut(u16, Fitness)>,
     ) -> Result<Detection, Error> {
         let geometry = self.soil.geometry();
+        let pixels = geometry.pixels() as u64;
+        let soil_q16 = ((stats.soil_pixels as u64) << 16) / pixels.max(1);
+        // Gates that need no fit: the GA is not run for such frames.
+        let early = if stats.cluttered {
+            Some(NoLine::Cluttered)
+        } else if !stats.otsu.two_peaked {
+            Some(NoLine::FlatHistogram)
+        } else if soil_q16 < u64::from(cfg.min_soil_q16) {
+            Some(NoLine::NoSoil)
+        } else {
+            None
+        };
+        if let Some(why) = early {
+            return Ok(Detection {
+                octagon: Octagon::default(),
+                line: NavLine::default(),
+                fitness: Fitness::default(),
+                confidence: 0,
+                no_line: Some(why),
+                generations: 0,
+                evaluations: 0,
+                stats,
+            });
+        }
         self.index.build(&self.soil);
         let mut result = self.ga.run(&cfg.ga, &self.index, rng, warm, observer)?;
         if let Some(rc) = &cfg.refine {
@@ -293,14 +333,8 @@ impl Workspace {
             result.evaluations = result.evaluations.saturating_add(r.evaluations);
         }
         let line = NavLine::from_octagon(&result.best, geometry.height());
-        let pixels = geometry.pixels() as u64;
-        let soil_q16 = ((stats.soil_pixels as u64) << 16) / pixels.max(1);
         let fit_q16 = result.fitness.q16();
-        let no_line = if !stats.otsu.two_peaked {
-            Some(NoLine::FlatHistogram)
-        } else if soil_q16 < cfg.min_soil_q16 as u64 {
-            Some(NoLine::NoSoil)
-        } else if !result.best.is_plausible(geometry) {
+        let no_line = if !result.best.is_plausible(geometry) {
             Some(NoLine::Implausible)
         } else if fit_q16 < cfg.min_fitness_q16 {
             Some(NoLine::PoorFit)
