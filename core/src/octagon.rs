@@ -39,7 +39,8 @@ pub struct Octagon {
     pub x: [i32; 8],
 }
 
-/// (from, to) parameter indices of the left boundary in bands 0, 1, 2.
+/// (from, to) parameter indices of the left boundary in bands 0, 1, 2
+/// (the row loops spell the same pairs out, in `fast_sums`).
 const LEFT: [(usize, usize); 3] = [(0, 7), (7, 6), (6, 5)];
 /// (from, to) parameter indices of the right boundary in bands 0, 1, 2.
 const RIGHT: [(usize, usize); 3] = [(1, 2), (2, 3), (3, 4)];
@@ -463,6 +464,28 @@ impl SoilIndex {
         }
     }
 
+    /// The multi-run rows in `[y0, y1)`, ascending.
+    fn multi_rows(&self, y0: usize, y1: usize) -> impl Iterator<Item = usize> + '_ {
+        let words = if self.any_multi {
+            y0 / 64..y1.div_ceil(64)
+        } else {
+            0..0
+        };
+        words.flat_map(move |wi| {
+            let mut bits = self.multi.get(wi).copied().unwrap_or(0);
+            core::iter::from_fn(move || {
+                while bits != 0 {
+                    let y = wi * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    if (y0..y1).contains(&y) {
+                        return Some(y);
+                    }
+                }
+                None
+            })
+        })
+    }
+
     fn is_multi(&self, y: usize) -> bool {
         self.multi
             .get(y / 64)
@@ -584,61 +607,83 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
     let h1 = index.geometry.height() as i64 - 1;
     let c = index.recip as i64;
     let k_bits = index.narrow;
-    let x = oct.x.map(i64::from);
+    let [x1, x2, x3, x4, x5, x6, x7, x8] = oct.x.map(i64::from);
+    // (left from, left to), (right from, right to) of each band.
+    let segments = [
+        ((x1, x8), (x2, x3)),
+        ((x8, x7), (x3, x4)),
+        ((x7, x6), (x4, x5)),
+    ];
     let one = i64::from(ONE_PX);
     let (mut template, mut inter) = (0i32, 0i32);
-    for (k, &(y0, y1)) in index.bands.iter().enumerate() {
+    for (k, (&(y0, y1), &(lseg, rseg))) in index.bands.iter().zip(&segments).enumerate() {
         let (y0, y1) = (usize::from(y0), usize::from(y1));
         let t0 = 3 * y0 as i64 - k as i64 * h1;
+        let rows = (y1 - y0) as u32;
         // acc = M·c with M = 2·(a·h1 + t(b − a)) + 64·h1, so acc >> SHIFT is
         // floor(M / (128·h1)): the rounded boundary; M steps by 6(b − a).
-        let rows = (y1 - y0) as u32;
-        let start = |(a, b): (usize, usize)| {
-            let (a, b) = (x[a], x[b]);
+        // Then to 32 bits, biased by the row count (see `narrow_shift`).
+        let start = |(a, b): (i64, i64)| {
             let m0 = 2 * (a * h1 + t0 * (b - a)) + one * h1;
             let (acc, step) = (m0 * c, 6 * (b - a) * c);
-            // To 32 bits, biased by the row count (see `narrow_shift`).
             let s = RECIP_SHIFT - k_bits;
             (((acc >> s) as u32).wrapping_add(rows), (step >> s) as u32)
         };
-        let ((la, lb), (ra, rb)) = (LEFT[k], RIGHT[k]);
         let band = index.band_rows(k);
-        let separable = x[ra] - x[la] >= one && x[rb] - x[lb] >= one;
+        let separable = rseg.0 - lseg.0 >= one && rseg.1 - lseg.1 >= one;
         match cache.as_deref_mut() {
             Some(memo) if separable => {
                 // Parameters are < 2^16 here; the tag (≥ 1) keeps keys ≠ 0.
-                let key = |side: u64, a: usize, b: usize| {
-                    ((2 * k as u64 + side + 1) << 32) | ((x[a] as u64) << 16) | x[b] as u64
+                let key = |side: u64, (a, b): (i64, i64)| {
+                    ((2 * k as u64 + side + 1) << 32) | ((a as u64) << 16) | b as u64
                 };
                 // Set up a side only when the memo misses it.
-                let side = |ends, plus| side_sums(&band, start(ends), k_bits, plus);
-                let (cl, xl) = memo.get_or(key(0, la, lb), || side((la, lb), 1));
-                let (cr, xr) = memo.get_or(key(1, ra, rb), || side((ra, rb), 0));
+                let side = |seg, plus| side_with_multi(index, &band, (y0, y1), start(seg), plus);
+                let (cl, xl) = memo.get_or(key(0, lseg), || side(lseg, 1));
+                let (cr, xr) = memo.get_or(key(1, rseg), || side(rseg, 0));
                 template += xr - xl;
                 inter += cr - cl;
             }
             _ => {
-                let (t, i) = band_sums(&band, start((la, lb)), start((ra, rb)), k_bits);
+                let (left, right) = (start(lseg), start(rseg));
+                let (t, mut i) = band_sums(&band, left, right, k_bits);
+                // The row loop counts multi-run rows as soil-free; add their
+                // soil from the words.
+                for y in index.multi_rows(y0, y1) {
+                    let a = column(left, y - y0, k_bits).wrapping_add(1).max(0) as usize;
+                    let b = column(right, y - y0, k_bits).max(0) as usize;
+                    i += index.count(y, a, b) as i32;
+                }
                 template += t;
                 inter += i;
             }
         }
     }
-    let (template, mut inter) = (template as u32, inter as u32);
-    // Multi-run rows were counted as soil-free above: add their overlap.
-    if !index.any_multi {
-        return (template, inter);
+    (template as u32, inter as u32)
+}
+
+/// Boundary column of row j of a band from its accumulator `(F0, step)`.
+fn column((f0, step): (u32, u32), j: usize, k: u32) -> i16 {
+    col(f0.wrapping_add(step.wrapping_mul(j as u32)), k)
+}
+
+/// [`side_sums`] plus the multi-run rows, which the row loop counts as
+/// soil-free: their `C(x)` is their soil left of `x`, from the words.
+#[inline(always)]
+fn side_with_multi(
+    index: &SoilIndex,
+    band: &BandRows<'_>,
+    (y0, y1): (usize, usize),
+    edge: (u32, u32),
+    plus: i16,
+) -> (i32, i32) {
+    let k = index.narrow;
+    let (mut soil, cols) = side_sums(band, edge, k, plus);
+    for y in index.multi_rows(y0, y1) {
+        let x = column(edge, y - y0, k).wrapping_add(plus).max(0) as usize;
+        soil += index.count(y, 0, x) as i32;
     }
-    for (wi, &word) in index.multi.iter().enumerate() {
-        let mut bits = word;
-        while bits != 0 {
-            let y = wi * 64 + bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            let (l, r) = oct.bounds(y, index.geometry.height());
-            inter += index.count(y, (l + 1) as usize, r.max(0) as usize);
-        }
-    }
-    (template, inter)
+    (soil, cols)
 }
 
 /// The column of an accumulator: `acc >> k < 2^(32−k)`, at most 1024, so
