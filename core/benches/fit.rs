@@ -13,7 +13,9 @@ use goji_core::rng::SplitMix64;
 use goji_core::{Geometry, Mask};
 
 /// The soil corridor: left edge from column 175 (top) to 40 (bottom), right
-/// edge from 245 to 380, both bent, wobbling ±3 px, and two shrub bumps.
+/// edge from 245 to 380, both bent, wobbling ±3 px, two shrub bumps, and a
+/// branch hanging from the left column over rows 160–184 that splits those
+/// rows' soil into two runs (as real denoised masks have).
 fn corridor() -> Mask {
     let g = Geometry::DEFAULT;
     let mut m = Mask::new(g);
@@ -25,8 +27,12 @@ fn corridor() -> Mask {
         let r = 245.0 + 135.0 * t + bend + 3.0 * (y as f32 * 0.23).cos();
         let l = if (40..60).contains(&y) { l + 10.0 } else { l };
         let r = if (120..150).contains(&y) { r - 14.0 } else { r };
-        for x in (l.round() as usize)..(r.round() as usize).min(416) {
-            m.set(x, y, true);
+        let (l, r) = (l.round() as usize, (r.round() as usize).min(416));
+        for x in l..r {
+            // The branch: attached over rows 155–159, a stem below it.
+            let branch = (155..160).contains(&y) && x < l + 20
+                || (160..185).contains(&y) && (l + 8..l + 20).contains(&x);
+            m.set(x, y, !branch);
         }
     }
     m

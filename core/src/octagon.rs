@@ -2,13 +2,14 @@
 //! soil mask (Eq. 15), computed per row in O(height).
 //!
 //! The GA evaluates ~12,500 templates per frame, so the template is never
-//! drawn: [`SoilIndex`] keeps, for every row, the soil run `[start, end)`
-//! when the row's soil is one run (the usual case after denoising), and the
-//! mask's words for the other rows. [`iou`] walks the rows once per band,
-//! each boundary column stepped in a 32-bit accumulator (one add and one
-//! shift per row, no division; exact by a bound checked for every valid
-//! geometry), in branch-free `i16` lanes that vectorise, and adds the few
-//! multi-run rows with popcounts. For the GA, a memo of per-band boundary
+//! drawn: [`SoilIndex`] keeps, for every row, its soil runs `[start, end)`
+//! when there are at most two (one is the usual case after denoising; a
+//! branch or a gap in a shrub row makes two), and the mask's words for the
+//! other rows. [`iou`] walks the rows once per band, each boundary column
+//! stepped in a 32-bit accumulator (one add and one shift per row, no
+//! division; exact by a bound checked for every valid geometry), in
+//! branch-free `i16` lanes that vectorise, and adds the rare rows of three or
+//! more runs with popcounts. For the GA, a memo of per-band boundary
 //! sums (`SegmentCache`) skips the sides a child shares with earlier
 //! individuals. [`iou_by_raster`] is the slow per-pixel definition both are
 //! tested against (proptest, exact equality).
@@ -199,7 +200,8 @@ impl Fitness {
 /// computation", Thm. 1), and `M·c < 2^63`.
 const RECIP_SHIFT: u32 = 44;
 
-/// Rows of `MAX_HEIGHT` as bits of `u64` words (multi-run row flags).
+/// Rows of `MAX_HEIGHT` as bits of `u64` words (flags of rows with three or
+/// more soil runs: "multi-run" rows below).
 const ROW_FLAG_WORDS: usize = MAX_HEIGHT.div_ceil(64);
 /// Rows per block of the row loops: eight `i16` lanes, one SSE2/NEON
 /// register. Bands padded to whole blocks vectorise without a scalar tail.
@@ -209,12 +211,12 @@ const ROW_SLOTS: usize = MAX_HEIGHT + 3 * BLOCK;
 
 /// What [`iou`] needs to know about a soil mask, built once per frame.
 ///
-/// Size: the mask's words (11,648 B) + three `i16` per row slot (run
-/// start, end and a live-row mask, 3 × 1,072 B) + 64 B of multi-run row
-/// flags + a small header ≈ 14.6 KiB (`size_of::<SoilIndex>()` is tested).
-/// The words cannot be dropped: an exact count for *any* mask needs its
-/// 86,528 bits, so no index under ~10.6 KiB can be exact; rows with one run
-/// never touch them.
+/// Size: the mask's words (11,648 B) + five `i16` per row slot (two runs'
+/// start and end, a live-row mask: 5 × 1,072 B) + 64 B of flags for rows of
+/// three or more runs + a small header ≈ 16.8 KiB (`size_of::<SoilIndex>()`
+/// is tested). The words cannot be dropped: an exact count for *any* mask
+/// needs its 86,528 bits, so no index under ~10.6 KiB can be exact; rows of
+/// one or two runs never touch them.
 #[derive(Clone)]
 pub struct SoilIndex {
     geometry: Geometry,
@@ -230,10 +232,15 @@ pub struct SoilIndex {
     /// First row slot of each band (a multiple of [`BLOCK`]); row y of band
     /// k sits in slot `slot0[k] + y − bands[k].0`.
     slot0: [u16; 3],
-    /// Soil run `[start, end)` of each one-run row; `(0, 0)` for empty and
-    /// multi-run rows and for the padding slots.
+    /// First soil run `[start, end)` of rows with one or two runs; `(0, 0)`
+    /// for empty and multi-run rows and for the padding slots.
     run_start: [i16; ROW_SLOTS],
     run_end: [i16; ROW_SLOTS],
+    /// The second soil run of two-run rows (`(0, 0)` elsewhere): a branch
+    /// or a gap in a shrub row splits the soil of a row in two, and such
+    /// rows stay in the vectorised loops.
+    run2_start: [i16; ROW_SLOTS],
+    run2_end: [i16; ROW_SLOTS],
     /// −1 for the slots of real rows, 0 for padding (an AND mask).
     live: [i16; ROW_SLOTS],
     /// Bit y set: row y has more than one soil run (counted from `words`).
@@ -355,6 +362,8 @@ impl SoilIndex {
             slot0: slots(bands),
             run_start: [0; ROW_SLOTS],
             run_end: [0; ROW_SLOTS],
+            run2_start: [0; ROW_SLOTS],
+            run2_end: [0; ROW_SLOTS],
             live: live_slots(bands),
             multi: [0; ROW_FLAG_WORDS],
             any_multi: false,
@@ -373,6 +382,8 @@ impl SoilIndex {
         self.slot0 = slots(bands);
         self.run_start = [0; ROW_SLOTS];
         self.run_end = [0; ROW_SLOTS];
+        self.run2_start = [0; ROW_SLOTS];
+        self.run2_end = [0; ROW_SLOTS];
         self.live = live_slots(bands);
         self.multi = [0; ROW_FLAG_WORDS];
         self.words = [0; MASK_WORDS];
@@ -382,20 +393,25 @@ impl SoilIndex {
         }
         self.soil_total = soil.count_ones();
         for y in 0..g.height() {
-            let (s, e) = match single_run(soil.row(y)) {
-                Some(run) => run,
+            let [(s, e), (s2, e2)] = match two_runs(soil.row(y), g.width()) {
+                Some(runs) => runs,
                 None => {
                     if let Some(w) = self.multi.get_mut(y / 64) {
                         *w |= 1 << (y % 64);
                     }
-                    (0, 0)
+                    [(0, 0); 2]
                 }
             };
             let Some(slot) = self.slot(y) else { continue };
-            if let (Some(rs), Some(re)) = (self.run_start.get_mut(slot), self.run_end.get_mut(slot))
-            {
-                *rs = s as i16;
-                *re = e as i16;
+            for (array, v) in [
+                (&mut self.run_start, s),
+                (&mut self.run_end, e),
+                (&mut self.run2_start, s2),
+                (&mut self.run2_end, e2),
+            ] {
+                if let Some(a) = array.get_mut(slot) {
+                    *a = v as i16;
+                }
             }
         }
         self.any_multi = self.multi.iter().any(|&w| w != 0);
@@ -411,7 +427,7 @@ impl SoilIndex {
     }
 
     /// Soil pixels in columns `[x0, x1)` of row `y` (clipped to the image).
-    /// O(1) for one-run rows, O((x1 − x0)/64) otherwise.
+    /// O(1) for rows of one or two soil runs, O((x1 − x0)/64) otherwise.
     pub fn count(&self, y: usize, x0: usize, x1: usize) -> u32 {
         let (w, h) = (self.geometry.width(), self.geometry.height());
         let x1 = x1.min(w);
@@ -420,9 +436,11 @@ impl SoilIndex {
         }
         if !self.is_multi(y) {
             let slot = self.slot(y).unwrap_or(usize::MAX);
-            let s = self.run_start.get(slot).map_or(0, |&v| v as usize);
-            let e = self.run_end.get(slot).map_or(0, |&v| v as usize);
-            return e.min(x1).saturating_sub(s.max(x0)) as u32;
+            let at = |a: &[i16; ROW_SLOTS]| a.get(slot).map_or(0, |&v| v as usize);
+            let (s, e) = (at(&self.run_start), at(&self.run_end));
+            let (s2, e2) = (at(&self.run2_start), at(&self.run2_end));
+            let overlap = |s: usize, e: usize| e.min(x1).saturating_sub(s.max(x0));
+            return (overlap(s, e) + overlap(s2, e2)) as u32;
         }
         let row = self.row_words(y);
         let (k0, k1) = (x0 / 64, (x1 - 1) / 64);
@@ -460,6 +478,8 @@ impl SoilIndex {
         BandRows {
             start: self.run_start.get(from..to).unwrap_or(&[]),
             end: self.run_end.get(from..to).unwrap_or(&[]),
+            start2: self.run2_start.get(from..to).unwrap_or(&[]),
+            end2: self.run2_end.get(from..to).unwrap_or(&[]),
             live: self.live.get(from..to).unwrap_or(&[]),
         }
     }
@@ -498,18 +518,35 @@ impl SoilIndex {
     }
 }
 
-/// `Some((start, end))` if the row's set bits form one run (or none:
-/// `(0, 0)`), `None` if they form several.
-fn single_run(row: &[u64]) -> Option<(u16, u16)> {
-    let count: u32 = row.iter().map(|w| w.count_ones()).sum();
-    if count == 0 {
-        return Some((0, 0));
+/// The row's soil runs if there are at most two (`(0, 0)` for missing
+/// ones), `None` if there are more.
+fn two_runs(row: &[u64], width: usize) -> Option<[(u16, u16); 2]> {
+    let mut runs = [(0u16, 0u16); 2];
+    let mut x = 0;
+    for run in runs.iter_mut() {
+        let Some(s) = next_bit(row, x, true) else {
+            return Some(runs);
+        };
+        // Padding bits are clear, so a run ends by `width` at the latest.
+        let e = next_bit(row, s, false).unwrap_or(width).min(width);
+        *run = (s as u16, e as u16);
+        x = e;
     }
-    let first = row.iter().position(|&w| w != 0)?;
-    let last = row.iter().rposition(|&w| w != 0)?;
-    let start = first * 64 + row.get(first)?.trailing_zeros() as usize;
-    let end = last * 64 + 64 - row.get(last)?.leading_zeros() as usize;
-    (end - start == count as usize).then_some((start as u16, end as u16))
+    next_bit(row, x, true).is_none().then_some(runs)
+}
+
+/// The first column ≥ `from` whose bit is `set`, if any in the row's words.
+fn next_bit(row: &[u64], from: usize, set: bool) -> Option<usize> {
+    let flip = if set { 0 } else { u64::MAX };
+    let first = from / 64;
+    let mut word = (row.get(first)? ^ flip) & (u64::MAX << (from % 64));
+    for k in first.. {
+        if word != 0 {
+            return Some(k * 64 + word.trailing_zeros() as usize);
+        }
+        word = row.get(k + 1)? ^ flip;
+    }
+    None
 }
 
 /// IoU of the octagon's template with the indexed soil mask, in O(height).
@@ -545,7 +582,7 @@ pub(crate) const SEG_SLOTS: usize = 1024;
 ///
 /// Where a band's template cannot pinch (right vertex ≥ 1 px right of the
 /// left one at both of its vertex rows, so `right ≥ left + 1` on every row),
-/// its overlap with a one-run row splits into a right and a left term:
+/// its overlap with a row splits into a right and a left term:
 /// `#soil[a, b) = C(b) − C(a)` with `C(x) = #soil[0, x)`, and its width into
 /// `b − a`. Each side's `(ΣC, Σx)` over the band depends on just two
 /// parameters, and GA children share most genes with their parents, so
@@ -697,7 +734,20 @@ fn col(acc: u32, k: u32) -> i16 {
 struct BandRows<'a> {
     start: &'a [i16],
     end: &'a [i16],
+    start2: &'a [i16],
+    end2: &'a [i16],
     live: &'a [i16],
+}
+
+/// One band slot: `((((s, e), s2), e2), live)`.
+type Slot<'a> = ((((&'a i16, &'a i16), &'a i16), &'a i16), &'a i16);
+
+impl<'a> BandRows<'a> {
+    fn runs(&self) -> impl Iterator<Item = Slot<'a>> + use<'a> {
+        let (start, end, start2, end2, live) =
+            (self.start, self.end, self.start2, self.end2, self.live);
+        start.iter().zip(end).zip(start2).zip(end2).zip(live)
+    }
 }
 
 /// The joint row loop of a band: per row the two boundary columns (a shift
@@ -711,11 +761,13 @@ struct BandRows<'a> {
 fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i16, 0i16);
-    for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
+    for ((((&s, &e), &s2), &e2), &live) in rows.runs() {
         let a = col(al, k).wrapping_add(1);
         let b = col(ar, k);
         template += b.wrapping_sub(a).max(0) & live;
-        inter += e.min(b).wrapping_sub(s.max(a)).max(0) & live;
+        let first = e.min(b).wrapping_sub(s.max(a)).max(0);
+        let second = e2.min(b).wrapping_sub(s2.max(a)).max(0);
+        inter += first.wrapping_add(second) & live;
         al = al.wrapping_add(sl);
         ar = ar.wrapping_add(sr);
     }
@@ -724,14 +776,15 @@ fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -
 
 /// One side of a non-pinching band: `(Σ C(x), Σ x)` over its rows, with
 /// `x` the boundary column plus `plus` (1 on the left: the first template
-/// column) and `C(x) = clamp(x, s, e) − s` the soil left of `x` in a one-run
-/// row (0 in empty and multi-run rows, and in padding, where `s = e = 0`).
+/// column) and `C(x)` the soil left of `x`: `clamp(x, s, e) − s` summed over
+/// the row's (up to two) runs; 0 in rows of three or more runs (counted
+/// apart) and in padding, where every run is `(0, 0)`.
 fn side_sums(rows: &BandRows<'_>, edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
     let (mut acc, step) = edge;
     let (mut soil, mut cols) = (0i16, 0i16);
-    for ((&s, &e), &live) in rows.start.iter().zip(rows.end).zip(rows.live) {
+    for ((((&s, &e), &s2), &e2), &live) in rows.runs() {
         let x = col(acc, k).wrapping_add(plus);
-        soil += x.max(s).min(e) - s;
+        soil += (x.max(s).min(e) - s) + (x.max(s2).min(e2) - s2);
         cols += x & live;
         acc = acc.wrapping_add(step);
     }
@@ -943,7 +996,7 @@ mod tests {
     #[test]
     fn index_size_is_documented() {
         let n = core::mem::size_of::<SoilIndex>();
-        assert!((14_800..=15_100).contains(&n), "SoilIndex is {n} bytes");
+        assert!((17_000..=17_300).contains(&n), "SoilIndex is {n} bytes");
     }
 
     #[test]
