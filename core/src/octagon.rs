@@ -247,6 +247,9 @@ pub struct SoilIndex {
     multi: [u64; ROW_FLAG_WORDS],
     /// Whether any bit of `multi` is set.
     any_multi: bool,
+    /// Whether band k holds a row of two runs (else its loops skip the
+    /// second run).
+    two_in_band: [bool; 3],
     words: [u64; MASK_WORDS],
 }
 
@@ -367,6 +370,7 @@ impl SoilIndex {
             live: live_slots(bands),
             multi: [0; ROW_FLAG_WORDS],
             any_multi: false,
+            two_in_band: [false; 3],
             words: [0; MASK_WORDS],
         }
     }
@@ -415,6 +419,13 @@ impl SoilIndex {
             }
         }
         self.any_multi = self.multi.iter().any(|&w| w != 0);
+        for k in 0..3 {
+            let rows = self.band_rows(k);
+            let two = rows.start2.iter().zip(rows.end2).any(|(s, e)| s != e);
+            if let Some(flag) = self.two_in_band.get_mut(k) {
+                *flag = two;
+            }
+        }
     }
 
     pub fn geometry(&self) -> Geometry {
@@ -476,6 +487,7 @@ impl SoilIndex {
         let from = usize::from(self.slot0.get(k).copied().unwrap_or(0));
         let to = from + usize::from(end - first).div_ceil(BLOCK) * BLOCK;
         BandRows {
+            two: self.two_in_band.get(k).copied().unwrap_or(true),
             start: self.run_start.get(from..to).unwrap_or(&[]),
             end: self.run_end.get(from..to).unwrap_or(&[]),
             start2: self.run2_start.get(from..to).unwrap_or(&[]),
@@ -683,7 +695,11 @@ fn fast_sums(index: &SoilIndex, oct: &Octagon, mut cache: Option<&mut SegmentCac
             }
             _ => {
                 let (left, right) = (start(lseg), start(rseg));
-                let (t, mut i) = band_sums(&band, left, right, k_bits);
+                let (t, mut i) = if band.two {
+                    band_sums::<true>(&band, left, right, k_bits)
+                } else {
+                    band_sums::<false>(&band, left, right, k_bits)
+                };
                 // The row loop counts multi-run rows as soil-free; add their
                 // soil from the words.
                 for y in index.multi_rows(y0, y1) {
@@ -715,7 +731,11 @@ fn side_with_multi(
     plus: i16,
 ) -> (i32, i32) {
     let k = index.narrow;
-    let (mut soil, cols) = side_sums(band, edge, k, plus);
+    let (mut soil, cols) = if band.two {
+        side_sums::<true>(band, edge, k, plus)
+    } else {
+        side_sums::<false>(band, edge, k, plus)
+    };
     for y in index.multi_rows(y0, y1) {
         let x = column(edge, y - y0, k).wrapping_add(plus).max(0) as usize;
         soil += index.count(y, 0, x) as i32;
@@ -732,6 +752,8 @@ fn col(acc: u32, k: u32) -> i16 {
 
 /// One band's row slots, padded to whole blocks of [`BLOCK`] rows.
 struct BandRows<'a> {
+    /// Whether any row has a second run (else the loops skip it).
+    two: bool,
     start: &'a [i16],
     end: &'a [i16],
     start2: &'a [i16],
@@ -758,7 +780,12 @@ impl<'a> BandRows<'a> {
 /// The padded length (a multiple of 8) leaves the vectorised loop no scalar
 /// tail. Padding slots compute garbage columns (the accumulators run past
 /// the band, wrapping) that their `live` mask of 0 discards.
-fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -> (i32, i32) {
+fn band_sums<const TWO: bool>(
+    rows: &BandRows<'_>,
+    left: (u32, u32),
+    right: (u32, u32),
+    k: u32,
+) -> (i32, i32) {
     let ((mut al, sl), (mut ar, sr)) = (left, right);
     let (mut template, mut inter) = (0i16, 0i16);
     for ((((&s, &e), &s2), &e2), &live) in rows.runs() {
@@ -766,7 +793,11 @@ fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -
         let b = col(ar, k);
         template += b.wrapping_sub(a).max(0) & live;
         let first = e.min(b).wrapping_sub(s.max(a)).max(0);
-        let second = e2.min(b).wrapping_sub(s2.max(a)).max(0);
+        let second = if TWO {
+            e2.min(b).wrapping_sub(s2.max(a)).max(0)
+        } else {
+            0
+        };
         inter += first.wrapping_add(second) & live;
         al = al.wrapping_add(sl);
         ar = ar.wrapping_add(sr);
@@ -779,12 +810,18 @@ fn band_sums(rows: &BandRows<'_>, left: (u32, u32), right: (u32, u32), k: u32) -
 /// column) and `C(x)` the soil left of `x`: `clamp(x, s, e) − s` summed over
 /// the row's (up to two) runs; 0 in rows of three or more runs (counted
 /// apart) and in padding, where every run is `(0, 0)`.
-fn side_sums(rows: &BandRows<'_>, edge: (u32, u32), k: u32, plus: i16) -> (i32, i32) {
+fn side_sums<const TWO: bool>(
+    rows: &BandRows<'_>,
+    edge: (u32, u32),
+    k: u32,
+    plus: i16,
+) -> (i32, i32) {
     let (mut acc, step) = edge;
     let (mut soil, mut cols) = (0i16, 0i16);
     for ((((&s, &e), &s2), &e2), &live) in rows.runs() {
         let x = col(acc, k).wrapping_add(plus);
-        soil += (x.max(s).min(e) - s) + (x.max(s2).min(e2) - s2);
+        let second = if TWO { x.max(s2).min(e2) - s2 } else { 0 };
+        soil += (x.max(s).min(e) - s) + second;
         cols += x & live;
         acc = acc.wrapping_add(step);
     }
