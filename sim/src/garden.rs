@@ -253,52 +253,118 @@ pub struct Terrain {
     pub ny: usize,
     /// Heights, row-major (`j * nx + i`).
     pub heights: Vec<f32>,
+    /// Height gradient (d/dx, d/dy) at each vertex by central differences, row-major like
+    /// `heights`: shading normals interpolate these (one lookup instead of four height samples).
+    /// Filled by [`Terrain::new`].
+    pub gradients: Vec<[f32; 2]>,
 }
 
 impl Terrain {
+    /// A terrain from its grid, with the vertex gradients computed.
+    pub fn new(x0: f32, y0: f32, cell: f32, nx: usize, ny: usize, heights: Vec<f32>) -> Terrain {
+        let mut t = Terrain {
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            heights,
+            gradients: Vec::new(),
+        };
+        let mut g = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let (il, ir) = (i.saturating_sub(1), (i + 1).min(nx - 1));
+                let (jl, jr) = (j.saturating_sub(1), (j + 1).min(ny - 1));
+                let dx = (t.h(ir, j) - t.h(il, j)) / ((ir - il).max(1) as f32 * cell);
+                let dy = (t.h(i, jr) - t.h(i, jl)) / ((jr - jl).max(1) as f32 * cell);
+                g.push([dx, dy]);
+            }
+        }
+        t.gradients = g;
+        t
+    }
+
     fn h(&self, i: usize, j: usize) -> f32 {
         let i = i.min(self.nx - 1);
         let j = j.min(self.ny - 1);
         self.heights.get(j * self.nx + i).copied().unwrap_or(0.0)
     }
 
-    /// Ground height at (x, y); clamped at the grid's border.
-    pub fn height(&self, x: f32, y: f32) -> f32 {
+    /// Grid cell containing (x, y) (clamped to the grid) and the position inside it.
+    fn locate(&self, x: f32, y: f32) -> (usize, usize, f32, f32) {
         let gx = ((x - self.x0) / self.cell).clamp(0.0, (self.nx - 1) as f32 - 1e-3);
         let gy = ((y - self.y0) / self.cell).clamp(0.0, (self.ny - 1) as f32 - 1e-3);
         let (i, j) = (gx as usize, gy as usize);
-        let (fx, fy) = (gx - i as f32, gy - j as f32);
+        (i, j, gx - i as f32, gy - j as f32)
+    }
+
+    /// Ground height at (x, y); clamped at the grid's border.
+    pub fn height(&self, x: f32, y: f32) -> f32 {
+        self.height_slope(x, y).0
+    }
+
+    /// Height and its exact slope (d/dx, d/dy) on the triangle under (x, y).
+    fn height_slope(&self, x: f32, y: f32) -> (f32, f32, f32) {
+        let (i, j, fx, fy) = self.locate(x, y);
         let (h00, h10, h01, h11) = (
             self.h(i, j),
             self.h(i + 1, j),
             self.h(i, j + 1),
             self.h(i + 1, j + 1),
         );
+        let k = 1.0 / self.cell;
         if fx >= fy {
-            h00 + fx * (h10 - h00) + fy * (h11 - h10)
+            let (sx, sy) = (h10 - h00, h11 - h10);
+            (h00 + fx * sx + fy * sy, sx * k, sy * k)
         } else {
-            h00 + fy * (h01 - h00) + fx * (h11 - h01)
+            let (sx, sy) = (h11 - h01, h01 - h00);
+            (h00 + fy * sy + fx * sx, sx * k, sy * k)
         }
     }
 
-    /// Upward surface normal at (x, y), by central differences.
+    /// Upward surface normal at (x, y): bilinear blend of the vertex gradients, so shading is
+    /// smooth across the grid's triangles.
     pub fn normal(&self, x: f32, y: f32) -> Vec3 {
-        let e = self.cell * 0.5;
-        let dx = (self.height(x + e, y) - self.height(x - e, y)) / (2.0 * e);
-        let dy = (self.height(x, y + e) - self.height(x, y - e)) / (2.0 * e);
-        Vec3::new(-dx, -dy, 1.0).normalize()
+        let (i, j, fx, fy) = self.locate(x, y);
+        let g = |i: usize, j: usize| {
+            self.gradients
+                .get(j.min(self.ny - 1) * self.nx + i.min(self.nx - 1))
+                .copied()
+                .unwrap_or([0.0; 2])
+        };
+        let (g00, g10, g01, g11) = (g(i, j), g(i + 1, j), g(i, j + 1), g(i + 1, j + 1));
+        let bl = |c: usize| {
+            let a = g00[c] + (g10[c] - g00[c]) * fx;
+            let b = g01[c] + (g11[c] - g01[c]) * fx;
+            a + (b - a) * fy
+        };
+        Vec3::new(-bl(0), -bl(1), 1.0).normalize()
     }
 
     /// Distance along the ray to the ground, if it meets it within `max_t`.
-    /// Fixed-point iteration on the height; exact enough for shading and masks.
+    /// Newton's method on the piecewise-linear surface (exact slope per triangle), falling back
+    /// to a fixed-point step where the ray runs nearly parallel to the slope; a few iterations.
     pub fn intersect(&self, o: Vec3, d: Vec3, max_t: f32) -> Option<f32> {
         if d.z >= -1e-4 {
             return None;
         }
         let mut t = (self.height(o.x, o.y) - o.z) / d.z;
-        for _ in 0..6 {
+        for _ in 0..8 {
             let p = o + d * t;
-            t = (self.height(p.x, p.y) - o.z) / d.z;
+            let (h, sx, sy) = self.height_slope(p.x, p.y);
+            let f = p.z - h;
+            let df = d.z - (sx * d.x + sy * d.y);
+            let next = if df < -1e-3 {
+                t - f / df
+            } else {
+                (h - o.z) / d.z
+            };
+            let step = (next - t).abs();
+            t = next;
+            if step < 1e-5 * (1.0 + t.abs()) {
+                break;
+            }
         }
         (t > 0.0 && t <= max_t).then_some(t)
     }
@@ -368,14 +434,7 @@ impl Garden {
             plants: Vec::new(),
             blobs: Vec::new(),
             twigs: Vec::new(),
-            terrain: Terrain {
-                x0: 0.0,
-                y0: 0.0,
-                cell: 1.0,
-                nx: 2,
-                ny: 2,
-                heights: vec![0.0; 4],
-            },
+            terrain: Terrain::new(0.0, 0.0, 1.0, 2, 2, vec![0.0; 4]),
             soil_colour,
             texture_seed,
             rut_offset: rng.range(0.4, 0.6),
@@ -479,14 +538,7 @@ impl Garden {
                 heights.push(h);
             }
         }
-        Terrain {
-            x0,
-            y0,
-            cell,
-            nx,
-            ny,
-            heights,
-        }
+        Terrain::new(x0, y0, cell, nx, ny, heights)
     }
 
     fn curve_range(&self) -> (f32, f32) {

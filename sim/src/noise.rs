@@ -63,13 +63,47 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+// Lattice noise runs several times per pixel, so it is kept to 32-bit integer arithmetic: each
+// coordinate is multiplied by its own odd constant once per call, the corners combine them by
+// XOR, and one "lowbias32" finaliser (Wellons) mixes the result. No libm floor (it is a call on
+// x86_64 without SSE4.1): [`floor_i`] rounds toward -inf in integer math.
+
+const PX: u32 = 0x8DA6_B343;
+const PY: u32 = 0xD816_3841;
+const PZ: u32 = 0xCB1A_B31F;
+
+/// 1 / 2^24: maps the top 24 bits of a hash to [0, 1).
+const UNIT: f32 = 1.0 / (1u32 << 24) as f32;
+
+fn finish(mut h: u32) -> u32 {
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x7FEB_352D);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x846C_A68B);
+    h ^ (h >> 16)
+}
+
+fn seed_mix(seed: u32) -> u32 {
+    finish(seed ^ 0x9E37_79B9)
+}
+
+fn unit(h: u32) -> f32 {
+    (h >> 8) as f32 * UNIT
+}
+
+/// floor(x) as an integer, for |x| < 2^31 (texture coordinates are metres × ≤ 200).
+pub fn floor_i(x: f32) -> i32 {
+    let i = x as i32;
+    i - i32::from(x < i as f32)
+}
+
 /// Hash of an integer lattice point and a seed → [0, 1).
 pub fn hash3(x: i32, y: i32, z: i32, seed: u32) -> f32 {
-    let h = (x as u32 as u64).wrapping_mul(0x9E37_79B1)
-        ^ (y as u32 as u64).wrapping_mul(0x85EB_CA77) << 21
-        ^ (z as u32 as u64).wrapping_mul(0xC2B2_AE3D) << 42
-        ^ (seed as u64).wrapping_mul(0x27D4_EB2F_1656_67C5);
-    (mix64(h) >> 40) as f32 / (1u64 << 24) as f32
+    let h = seed_mix(seed)
+        ^ (x as u32).wrapping_mul(PX)
+        ^ (y as u32).wrapping_mul(PY)
+        ^ (z as u32).wrapping_mul(PZ);
+    unit(finish(h))
 }
 
 fn smooth(t: f32) -> f32 {
@@ -80,26 +114,80 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
     a + (b - a) * t
 }
 
+/// Lattice cell of one coordinate: the two corner hash terms and the fractional part.
+fn axis(v: f32, p: u32) -> (u32, u32, f32) {
+    let i = floor_i(v);
+    let h0 = (i as u32).wrapping_mul(p);
+    (h0, h0.wrapping_add(p), v - i as f32)
+}
+
 /// Trilinear value noise in [0, 1) with smoothstep interpolation.
 pub fn value3(x: f32, y: f32, z: f32, seed: u32) -> f32 {
-    let (xf, yf, zf) = (x.floor(), y.floor(), z.floor());
-    let (xi, yi, zi) = (xf as i32, yf as i32, zf as i32);
-    let (tx, ty, tz) = (smooth(x - xf), smooth(y - yf), smooth(z - zf));
-    let c = |dx: i32, dy: i32, dz: i32| hash3(xi + dx, yi + dy, zi + dz, seed);
-    let x00 = lerp(c(0, 0, 0), c(1, 0, 0), tx);
-    let x10 = lerp(c(0, 1, 0), c(1, 1, 0), tx);
-    let x01 = lerp(c(0, 0, 1), c(1, 0, 1), tx);
-    let x11 = lerp(c(0, 1, 1), c(1, 1, 1), tx);
+    let s = seed_mix(seed);
+    let (x0, x1, fx) = axis(x, PX);
+    let (y0, y1, fy) = axis(y, PY);
+    let (z0, z1, fz) = axis(z, PZ);
+    let (tx, ty, tz) = (smooth(fx), smooth(fy), smooth(fz));
+    let c = |a: u32, b: u32, c: u32| unit(finish(s ^ a ^ b ^ c));
+    let x00 = lerp(c(x0, y0, z0), c(x1, y0, z0), tx);
+    let x10 = lerp(c(x0, y1, z0), c(x1, y1, z0), tx);
+    let x01 = lerp(c(x0, y0, z1), c(x1, y0, z1), tx);
+    let x11 = lerp(c(x0, y1, z1), c(x1, y1, z1), tx);
     lerp(lerp(x00, x10, ty), lerp(x01, x11, ty), tz)
+}
+
+/// Three independent trilinear value noises in [0, 1) at one point (one hash per corner, split
+/// into three 10-bit channels): a cheap random vector field, e.g. for normal jitter.
+pub fn value3x3(x: f32, y: f32, z: f32, seed: u32) -> [f32; 3] {
+    let s = seed_mix(seed);
+    let (x0, x1, fx) = axis(x, PX);
+    let (y0, y1, fy) = axis(y, PY);
+    let (z0, z1, fz) = axis(z, PZ);
+    let (tx, ty, tz) = (smooth(fx), smooth(fy), smooth(fz));
+    let c = |a: u32, b: u32, c: u32| {
+        let h = finish(s ^ a ^ b ^ c);
+        let k = 1.0 / 1024.0;
+        [
+            (h & 0x3FF) as f32 * k,
+            ((h >> 10) & 0x3FF) as f32 * k,
+            ((h >> 20) & 0x3FF) as f32 * k,
+        ]
+    };
+    let l3 = |a: [f32; 3], b: [f32; 3], t: f32| {
+        [
+            lerp(a[0], b[0], t),
+            lerp(a[1], b[1], t),
+            lerp(a[2], b[2], t),
+        ]
+    };
+    let x00 = l3(c(x0, y0, z0), c(x1, y0, z0), tx);
+    let x10 = l3(c(x0, y1, z0), c(x1, y1, z0), tx);
+    let x01 = l3(c(x0, y0, z1), c(x1, y0, z1), tx);
+    let x11 = l3(c(x0, y1, z1), c(x1, y1, z1), tx);
+    l3(l3(x00, x10, ty), l3(x01, x11, ty), tz)
 }
 
 /// Bilinear value noise in [0, 1).
 pub fn value2(x: f32, y: f32, seed: u32) -> f32 {
-    let (xf, yf) = (x.floor(), y.floor());
-    let (xi, yi) = (xf as i32, yf as i32);
-    let (tx, ty) = (smooth(x - xf), smooth(y - yf));
-    let c = |dx: i32, dy: i32| hash3(xi + dx, yi + dy, 0, seed);
-    lerp(lerp(c(0, 0), c(1, 0), tx), lerp(c(0, 1), c(1, 1), tx), ty)
+    value2_grad(x, y, seed).0
+}
+
+/// Bilinear value noise in [0, 1) and its gradient (d/dx, d/dy in noise units per unit of x, y),
+/// so bump mapping needs one evaluation instead of three.
+pub fn value2_grad(x: f32, y: f32, seed: u32) -> (f32, f32, f32) {
+    let s = seed_mix(seed);
+    let (x0, x1, fx) = axis(x, PX);
+    let (y0, y1, fy) = axis(y, PY);
+    let (tx, ty) = (smooth(fx), smooth(fy));
+    let (dtx, dty) = (6.0 * fx * (1.0 - fx), 6.0 * fy * (1.0 - fy));
+    let c = |a: u32, b: u32| unit(finish(s ^ a ^ b));
+    let (c00, c10, c01, c11) = (c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1));
+    let a = lerp(c00, c10, tx);
+    let b = lerp(c01, c11, tx);
+    let v = lerp(a, b, ty);
+    let dx = lerp(c10 - c00, c11 - c01, ty) * dtx;
+    let dy = (b - a) * dty;
+    (v, dx, dy)
 }
 
 /// Fractal sum of `octaves` layers of [`value2`], normalised to [0, 1).
@@ -140,6 +228,50 @@ mod tests {
             let w = value3(x + 1e-4, -x * 0.5, x * 0.25, 3);
             assert!((v - w).abs() < 0.01);
             assert!((0.0..1.0).contains(&fbm2(x, x * 0.3, 4, 9)));
+            for c in value3x3(x, -x * 0.5, x * 0.25, 3) {
+                assert!((0.0..1.0).contains(&c));
+            }
         }
+    }
+
+    #[test]
+    fn floor_i_matches_floor() {
+        for i in -4000..4000 {
+            let x = i as f32 * 0.0137 + 0.001;
+            assert_eq!(floor_i(x), x.floor() as i32, "{x}");
+        }
+        assert_eq!(floor_i(-1.0), -1);
+        assert_eq!(floor_i(-0.0), 0);
+        assert_eq!(floor_i(3.0), 3);
+    }
+
+    #[test]
+    fn value2_gradient_matches_finite_differences() {
+        for i in 0..500 {
+            let (x, y) = (i as f32 * 0.0731 - 7.0, i as f32 * 0.0419 + 2.0);
+            let (v, dx, dy) = value2_grad(x, y, 5);
+            let e = 1e-3;
+            let fx = (value2(x + e, y, 5) - value2(x - e, y, 5)) / (2.0 * e);
+            let fy = (value2(x, y + e, 5) - value2(x, y - e, 5)) / (2.0 * e);
+            assert!((v - value2(x, y, 5)).abs() < 1e-6);
+            // Central differences straddle lattice lines now and then; allow for that.
+            assert!((dx - fx).abs() < 0.05 && (dy - fy).abs() < 0.05, "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn hash_is_spread_and_seed_dependent() {
+        let mut hist = [0u32; 10];
+        for x in -50..50 {
+            for y in -50..50 {
+                let v = hash3(x, y, 3, 17);
+                hist[(v * 10.0) as usize] += 1;
+            }
+        }
+        for h in hist {
+            assert!((900..1100).contains(&h), "{hist:?}");
+        }
+        assert_ne!(hash3(1, 2, 3, 4), hash3(1, 2, 3, 5));
+        assert_ne!(hash3(1, 2, 3, 4), hash3(2, 1, 3, 4));
     }
 }

@@ -14,7 +14,7 @@ use crate::camera::{Camera, Vec3};
 use crate::error::SimError;
 use crate::garden::{Garden, Material};
 use crate::lighting::{Category, Lighting};
-use crate::noise::{hash3, value2, value3};
+use crate::noise::{floor_i, hash3, value2, value2_grad, value3, value3x3};
 use crate::world::{Hit, World};
 use std::path::Path;
 
@@ -215,6 +215,9 @@ struct ShadowMap {
 }
 
 const SHADOW_BIAS: f32 = 0.05;
+
+/// Side of the pixel tiles whose rays share one BVH traversal.
+const TILE: usize = 8;
 
 impl ShadowMap {
     fn new(sun: Vec3, camera: &Camera, opts: &RenderOptions) -> ShadowMap {
@@ -424,15 +427,45 @@ impl<'w> Renderer<'w> {
 
     fn render_rows(&self, camera: &Camera, opts: &RenderOptions, row0: usize, out: &mut [Sample]) {
         let w = camera.intrinsics.width;
+        let rows = out.len() / w.max(1);
         let mut shadow = self
             .lighting
             .sun_dir
             .map(|s| ShadowMap::new(s, camera, opts));
         let o = camera.pose.position;
-        for (k, s) in out.iter_mut().enumerate() {
-            let (px, py) = (k % w, row0 + k / w);
-            let d = camera.pixel_ray(px, py);
-            *s = self.sample(o, d, opts.max_distance, &mut shadow);
+        let terrain = &self.garden().terrain;
+        // Primary rays go tile by tile through one BVH traversal per tile (same hits as one
+        // traversal per ray; see World::trace_tile).
+        let mut tile: Vec<(usize, Vec3, Option<f32>)> = Vec::with_capacity(TILE * TILE);
+        let mut rays: Vec<(Vec3, f32)> = Vec::with_capacity(TILE * TILE);
+        let mut hits: Vec<Option<Hit>> = Vec::with_capacity(TILE * TILE);
+        for ty in (0..rows).step_by(TILE) {
+            let y1 = (ty + TILE).min(rows);
+            for tx in (0..w).step_by(TILE) {
+                let x1 = (tx + TILE).min(w);
+                tile.clear();
+                rays.clear();
+                for y in ty..y1 {
+                    for x in tx..x1 {
+                        let d = camera.pixel_ray(x, row0 + y);
+                        let tg = terrain.intersect(o, d, opts.max_distance);
+                        tile.push((y * w + x, d, tg));
+                        rays.push((d, tg.unwrap_or(opts.max_distance)));
+                    }
+                }
+                let corners = [
+                    camera.pixel_ray(tx, row0 + ty),
+                    camera.pixel_ray(x1 - 1, row0 + ty),
+                    camera.pixel_ray(x1 - 1, row0 + y1 - 1),
+                    camera.pixel_ray(tx, row0 + y1 - 1),
+                ];
+                self.world.trace_tile(o, corners, &rays, &mut hits);
+                for (&(k, d, tg), &hit) in tile.iter().zip(&hits) {
+                    if let Some(s) = out.get_mut(k) {
+                        *s = self.sample(o, d, hit, tg, &mut shadow);
+                    }
+                }
+            }
         }
     }
 
@@ -440,12 +473,10 @@ impl<'w> Renderer<'w> {
         &self,
         o: Vec3,
         d: Vec3,
-        max_distance: f32,
+        hit: Option<Hit>,
+        tg: Option<f32>,
         shadow: &mut Option<ShadowMap>,
     ) -> Sample {
-        let g = self.garden();
-        let tg = g.terrain.intersect(o, d, max_distance);
-        let hit = self.world.trace_plants(o, d, tg.unwrap_or(max_distance));
         let (colour, plant, depth) = match (hit, tg) {
             (Some(h), _) => {
                 let p = o + d * h.t;
@@ -500,7 +531,7 @@ impl<'w> Renderer<'w> {
         let rut = 1.0 - ((c_dist - g.rut_offset).abs() / 0.14).min(1.0);
         // Albedo: large patches, clods, grain; ruts compacted and smoother.
         let patches = 0.82 + 0.36 * crate::noise::fbm2(p.x * 0.6, p.y * 0.6, 3, seed);
-        let clod_n = clod_noise(p.x, p.y, seed);
+        let (clod_n, clod_gx, clod_gy) = clod_noise(p.x, p.y, seed);
         let clod = 0.8 + 0.4 * smoothstep(0.25, 0.75, clod_n) * (1.0 - 0.6 * rut);
         let grain = 0.9 + 0.2 * value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11);
         let mut albedo = mul(g.soil_colour, patches * clod * grain * (1.0 - 0.1 * rut));
@@ -515,7 +546,7 @@ impl<'w> Renderer<'w> {
         albedo = lerp3(albedo, [0.16, 0.12, 0.08], under * (0.35 + 0.4 * litter));
         // Stones: a few per square metre, lighter or darker than the soil.
         let cell = 0.12;
-        let (ci, cj) = ((p.x / cell).floor() as i32, (p.y / cell).floor() as i32);
+        let (ci, cj) = (floor_i(p.x / cell), floor_i(p.y / cell));
         let mut n = g.terrain.normal(p.x, p.y);
         if hash3(ci, cj, 11, seed) < 0.09 {
             let sx = (ci as f32 + 0.2 + 0.6 * hash3(ci, cj, 12, seed)) * cell;
@@ -532,12 +563,10 @@ impl<'w> Renderer<'w> {
                 albedo = mul(albedo, 0.8);
             }
         }
-        // Clod relief: bump the normal with the clod noise's gradient.
-        let e = 0.01;
-        let gx = clod_noise(p.x + e, p.y, seed) - clod_n;
-        let gy = clod_noise(p.x, p.y + e, seed) - clod_n;
-        let bump = 2.5 * (1.0 - 0.7 * rut);
-        n = (n - Vec3::new(gx, gy, 0.0) * bump).normalize();
+        // Clod relief: bump the normal with the clod noise's gradient (per 1 cm, as the finite
+        // difference it replaces).
+        let bump = 0.025 * (1.0 - 0.7 * rut);
+        n = (n - Vec3::new(clod_gx, clod_gy, 0.0) * bump).normalize();
         // Sky light is blocked by nearby canopies.
         let open = smoothstep(
             spec.canopy_radius.0 * 0.3,
@@ -573,10 +602,9 @@ impl<'w> Renderer<'w> {
                     None => (Vec3::new(0.0, 0.0, 1.0), 0.8),
                 };
                 let f = 40.0;
-                let jx = value3(p.x * f, p.y * f, p.z * f, seed ^ 1) - 0.5;
-                let jy = value3(p.x * f, p.y * f, p.z * f, seed ^ 2) - 0.5;
-                let jz = value3(p.x * f, p.y * f, p.z * f, seed ^ 3) - 0.5;
-                let n = (ns * 0.45 + nc * 0.55 + Vec3::new(jx, jy, jz) * 1.6).normalize();
+                let [jx, jy, jz] = value3x3(p.x * f, p.y * f, p.z * f, seed ^ 1);
+                let jitter = Vec3::new(jx - 0.5, jy - 0.5, jz - 0.5);
+                let n = (ns * 0.45 + nc * 0.55 + jitter * 1.6).normalize();
                 // Leaf-scale texture: bright blades, dark gaps between them.
                 let leaf = value3(p.x * 70.0, p.y * 70.0, p.z * 70.0, seed ^ 4);
                 let edge = value3(p.x * 140.0, p.y * 140.0, p.z * 140.0, seed ^ 6);
@@ -634,15 +662,20 @@ impl<'w> Renderer<'w> {
     }
 }
 
-/// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows.
-fn clod_noise(x: f32, y: f32, seed: u32) -> f32 {
-    let a = value2(x * 22.0, y * 22.0, seed ^ 0xC10D);
-    let b = value2(
+/// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows. Returns
+/// the value and its gradient per metre (for the bump).
+fn clod_noise(x: f32, y: f32, seed: u32) -> (f32, f32, f32) {
+    let (a, ax, ay) = value2_grad(x * 22.0, y * 22.0, seed ^ 0xC10D);
+    let (b, bu, bw) = value2_grad(
         (x * 0.8 + y * 0.6) * 37.0,
         (y * 0.8 - x * 0.6) * 37.0,
         seed ^ 0xC10E,
     );
-    0.6 * a + 0.4 * b
+    (
+        0.6 * a + 0.4 * b,
+        0.6 * 22.0 * ax + 0.4 * 37.0 * (0.8 * bu - 0.6 * bw),
+        0.6 * 22.0 * ay + 0.4 * 37.0 * (0.6 * bu + 0.8 * bw),
+    )
 }
 
 /// Blurs along each pixel's image motion during the exposure (5 taps), using its depth.

@@ -8,11 +8,8 @@
 use crate::camera::Vec3;
 use crate::garden::{Garden, Material};
 use crate::noise::value3;
+use rapier3d::parry::partitioning::{Bvh, BvhBuildStrategy, BvhNode};
 use rapier3d::prelude::*;
-
-/// Leaf clusters are perforated: a hit whose gap noise says "gap" is passed through, at most this
-/// many times per ray (then the ray stops at the next surface as if it were solid).
-pub const MAX_GAP_SKIPS: usize = 4;
 
 /// Spatial frequency of the leaf-gap noise (1/m): gaps of a few centimetres, like between leaves.
 const GAP_FREQ: f32 = 45.0;
@@ -36,6 +33,30 @@ pub struct World {
     pub ground: ColliderHandle,
     /// The garden this world was built from.
     pub garden: Garden,
+    /// Static BVH over the plant and weed colliders (leaf = collider index, as in the broad
+    /// phase), built once with the binned SAH strategy: the broad phase's incrementally inserted
+    /// tree costs about twice as many node visits per ray, and the renderer only looks at the
+    /// static garden (a robot added later stays out of the camera's view of the plants).
+    render_bvh: Bvh,
+    /// Per collider index: what the BVH leaf is, so the leaf test needs no collider lookup.
+    parts: Vec<Part>,
+}
+
+/// A render BVH leaf.
+#[derive(Clone, Copy)]
+enum Part {
+    /// Not a plant (ground, or an index without a collider).
+    None,
+    /// A leaf cluster or weed blob (index into `garden.blobs`).
+    Ball {
+        centre: Vec3,
+        r2: f32,
+        gap: f32,
+        blob: u32,
+        weed: bool,
+    },
+    /// A branch capsule (index into `garden.twigs`), tested by parry's capsule ray cast.
+    Twig { twig: u32 },
 }
 
 impl std::fmt::Debug for World {
@@ -126,55 +147,234 @@ impl World {
         }
         // Queries see nothing until the broad phase has been filled.
         physics.detect_collisions(&(), &());
+        let mut parts = Vec::new();
+        let mut leaves = Vec::new();
+        for (handle, co) in physics.colliders.iter() {
+            let k = handle.into_raw_parts().0 as usize;
+            if parts.len() <= k {
+                parts.resize(k + 1, Part::None);
+            }
+            let (material, index) = untag(co.user_data);
+            let part = match material {
+                Material::Leaf | Material::Weed => match garden.blobs.get(index) {
+                    Some(b) => Part::Ball {
+                        centre: b.centre,
+                        r2: b.radius * b.radius,
+                        gap: b.gap,
+                        blob: index as u32,
+                        weed: material == Material::Weed,
+                    },
+                    None => Part::None,
+                },
+                Material::Bark => Part::Twig { twig: index as u32 },
+                Material::Soil => Part::None,
+            };
+            if let Some(slot) = parts.get_mut(k) {
+                *slot = part;
+            }
+            if !matches!(part, Part::None) {
+                leaves.push((k, co.compute_aabb()));
+            }
+        }
+        let render_bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
         World {
             physics,
             ground,
             garden,
+            render_bvh,
+            parts,
+        }
+    }
+
+    /// The query pipeline the renderer casts through: Rapier's pipeline over this world's
+    /// colliders, with the static plant BVH in place of the broad phase's tree.
+    pub fn plant_query_pipeline(&self) -> QueryPipeline<'_> {
+        QueryPipeline {
+            dispatcher: self.physics.narrow_phase.query_dispatcher(),
+            bvh: &self.render_bvh,
+            bodies: &self.physics.bodies,
+            colliders: &self.physics.colliders,
+            filter: QueryFilter::default().exclude_collider(self.ground),
         }
     }
 
     /// First plant/weed surface along the unit ray within `max_t`, passing through leaf gaps.
     /// The ground is not tested (the renderer intersects the terrain analytically; see
     /// [`World::cast`] for a query that includes it).
+    ///
+    /// One best-first traversal of the pipeline's BVH: a leaf cluster whose entry point falls in a
+    /// leaf gap is simply not a hit for this ray, so the traversal goes on to whatever lies behind
+    /// it (no restart from the root per gap, no skip limit). The result is a pure function of the
+    /// ray, so shadows, views and thread counts agree.
     pub fn trace_plants(&self, origin: Vec3, dir: Vec3, max_t: f32) -> Option<Hit> {
-        let filter = QueryFilter::default().exclude_collider(self.ground);
-        let qp = self.physics.query_pipeline_with_filter(filter);
-        let seed = self.garden.texture_seed;
-        let mut start = 0.0f32;
-        for skip in 0..=MAX_GAP_SKIPS {
-            let ray = Ray::new(origin + dir * start, dir);
-            let (handle, toi) = qp.cast_ray(&ray, max_t - start, true)?;
-            let data = self
-                .physics
-                .colliders
-                .get(handle)
-                .map_or(0, |c| c.user_data);
-            let (material, index) = untag(data);
-            let t = start + toi;
-            if matches!(material, Material::Leaf | Material::Weed)
-                && skip < MAX_GAP_SKIPS
-                && let Some(b) = self.garden.blobs.get(index)
-            {
-                let p = origin + dir * t;
-                {
-                    if is_gap(p, b.gap, seed) {
-                        // Continue from where the ray leaves this ball.
-                        let oc = origin - b.centre;
-                        let bq = oc.dot(dir);
-                        let c = oc.dot(oc) - b.radius * b.radius;
-                        let disc = (bq * bq - c).max(0.0);
-                        let exit = -bq + disc.sqrt();
-                        start = exit.max(t) + 1e-3;
-                        if start >= max_t {
-                            return None;
-                        }
-                        continue;
-                    }
+        let qp = self.plant_query_pipeline();
+        let ray = Ray::new(origin, dir);
+        let (id, t) = qp
+            .bvh
+            .cast_ray(&ray, max_t, |id, best| self.leaf_hit(id, &ray, best))?;
+        self.hit_of(id, t)
+    }
+
+    /// [`World::trace_plants`] for a bundle of rays from one origin (a tile of pixels) inside the
+    /// pyramid spanned by the four unit `corners` (in order around it): `rays` holds (unit
+    /// direction, max_t), `hits` receives one result per ray. One near-first traversal of the
+    /// pipeline's BVH serves the whole bundle: a node is entered when it meets the pyramid (a
+    /// centimetre of slack) nearer than the farthest ray's current best hit, and each leaf is
+    /// tested against the rays it can still improve. Ties go to the smaller collider index, so
+    /// each result is a pure function of its ray, whatever bundle it came in.
+    pub fn trace_tile(
+        &self,
+        origin: Vec3,
+        corners: [Vec3; 4],
+        rays: &[(Vec3, f32)],
+        hits: &mut Vec<Option<Hit>>,
+    ) {
+        use std::cell::{Cell, RefCell};
+        let centre = corners[0] + corners[1] + corners[2] + corners[3];
+        let mut planes = [Vec3::ZERO; 4];
+        for (k, plane) in planes.iter_mut().enumerate() {
+            let n = corners[k].cross(corners[(k + 1) % 4]);
+            let n = if n.dot(centre) < 0.0 { -n } else { n };
+            *plane = n.normalize_or_zero();
+        }
+        let best: RefCell<Vec<(f32, u32)>> =
+            RefCell::new(rays.iter().map(|&(_, m)| (m, u32::MAX)).collect());
+        let limit = Cell::new(rays.iter().fold(0.0f32, |a, &(_, m)| a.max(m)));
+        let node_cost = |node: &BvhNode, _: f32| -> f32 {
+            let (lo, hi) = (node.mins() - origin, node.maxs() - origin);
+            let near = Vec3::new(
+                lo.x.max(0.0).max(-hi.x),
+                lo.y.max(0.0).max(-hi.y),
+                lo.z.max(0.0).max(-hi.z),
+            );
+            let d2 = near.dot(near);
+            let l = limit.get();
+            if d2 > l * l {
+                return f32::MAX;
+            }
+            for n in &planes {
+                let p = Vec3::new(
+                    if n.x > 0.0 { hi.x } else { lo.x },
+                    if n.y > 0.0 { hi.y } else { lo.y },
+                    if n.z > 0.0 { hi.z } else { lo.z },
+                );
+                if n.dot(p) < -0.01 {
+                    return f32::MAX;
                 }
             }
-            return Some(Hit { t, material, index });
+            // Squared distance orders nodes the same way as the distance.
+            d2
+        };
+        let seed = self.garden.texture_seed;
+        let leaf = |id: u32, _: f32| -> Option<f32> {
+            let mut best = best.borrow_mut();
+            let mut changed = false;
+            match self.parts.get(id as usize) {
+                Some(&Part::Ball {
+                    centre, r2, gap, ..
+                }) => {
+                    // The ray-ball test of leaf_hit with the per-ball terms hoisted out of the
+                    // loop over rays.
+                    let oc = origin - centre;
+                    let c = oc.dot(oc) - r2;
+                    let lb = (oc.length() - r2.sqrt()).max(0.0);
+                    for (&(dir, _), b) in rays.iter().zip(best.iter_mut()) {
+                        if lb > b.0 {
+                            continue;
+                        }
+                        let bq = oc.dot(dir);
+                        let disc = bq * bq - c;
+                        if disc < 0.0 {
+                            continue;
+                        }
+                        let sq = disc.sqrt();
+                        if -bq + sq < 0.0 {
+                            continue;
+                        }
+                        let t = (-bq - sq).max(0.0);
+                        if (t < b.0 || (t == b.0 && id < b.1))
+                            && !is_gap(origin + dir * t, gap, seed)
+                        {
+                            *b = (t, id);
+                            changed = true;
+                        }
+                    }
+                }
+                Some(Part::Twig { .. }) => {
+                    for (&(dir, _), b) in rays.iter().zip(best.iter_mut()) {
+                        if let Some(t) = self.leaf_hit(id, &Ray::new(origin, dir), b.0)
+                            && (t < b.0 || (t == b.0 && id < b.1))
+                        {
+                            *b = (t, id);
+                            changed = true;
+                        }
+                    }
+                }
+                _ => {}
+            }
+            if changed {
+                limit.set(best.iter().fold(0.0f32, |a, b| a.max(b.0)));
+            }
+            None
+        };
+        let _ = self.render_bvh.find_best(f32::MAX, node_cost, leaf);
+        hits.clear();
+        hits.extend(best.into_inner().into_iter().map(|(t, id)| {
+            if id == u32::MAX {
+                None
+            } else {
+                self.hit_of(id, t)
+            }
+        }));
+    }
+
+    /// Distance to collider `id` along `ray` if it is a plant part hit before `best` (a leaf
+    /// cluster entered through a leaf gap does not count).
+    fn leaf_hit(&self, id: u32, ray: &Ray, best: f32) -> Option<f32> {
+        match *self.parts.get(id as usize)? {
+            Part::None => None,
+            Part::Ball {
+                centre, r2, gap, ..
+            } => {
+                let oc = ray.origin - centre;
+                let b = oc.dot(ray.dir);
+                let c = oc.dot(oc) - r2;
+                let disc = b * b - c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let sq = disc.sqrt();
+                if -b + sq < 0.0 {
+                    return None;
+                }
+                // Inside the ball (solid cast): the hit is at the origin.
+                let t = (-b - sq).max(0.0);
+                if t > best || is_gap(ray.origin + ray.dir * t, gap, self.garden.texture_seed) {
+                    return None;
+                }
+                Some(t)
+            }
+            Part::Twig { .. } => {
+                let (co, _) = self.physics.colliders.get_unknown_gen(id)?;
+                co.shape().cast_ray(co.position(), ray, best, true)
+            }
         }
-        None
+    }
+
+    fn hit_of(&self, id: u32, t: f32) -> Option<Hit> {
+        match *self.parts.get(id as usize)? {
+            Part::Ball { blob, weed, .. } => Some(Hit {
+                t,
+                material: if weed { Material::Weed } else { Material::Leaf },
+                index: blob as usize,
+            }),
+            Part::Twig { twig } => Some(Hit {
+                t,
+                material: Material::Bark,
+                index: twig as usize,
+            }),
+            Part::None => None,
+        }
     }
 
     /// First surface of any kind (ground included, no leaf gaps) along a unit ray.
@@ -224,5 +424,56 @@ mod tests {
         }
         let hit = w.trace_plants(c + Vec3::new(0.0, 0.0, 2.0), down, 1.9);
         assert!(hit.is_none_or(|h| h.material == Material::Weed));
+    }
+
+    #[test]
+    fn tile_traversal_finds_what_single_rays_find() {
+        use crate::camera::{Camera, CameraPose, Intrinsics};
+        let g = Garden::generate(&GardenSpec::default(), 8).unwrap();
+        let w = World::new(g);
+        let c = w.garden.corridor_centre(5.0);
+        let cam = Camera::new(
+            Intrinsics::default(),
+            CameraPose {
+                position: c + Vec3::new(0.0, 0.1, 0.55),
+                yaw: 0.05,
+                pitch: 18f32.to_radians(),
+                roll: 0.01,
+            },
+        )
+        .unwrap();
+        let o = cam.pose.position;
+        let (mut plants, mut hits) = (0, Vec::new());
+        // Tiles of several shapes, including clipped ones, across the whole image.
+        for (tx, ty, tw, th) in [
+            (0, 0, 8, 8),
+            (200, 60, 8, 8),
+            (408, 200, 8, 8),
+            (37, 111, 5, 3),
+        ] {
+            for (y0, x0) in (0..26).flat_map(|k| [(ty.min(200) as usize, (tx + k * 16) % 408)]) {
+                let (x1, y1) = (x0 + tw, (y0 + th).min(208));
+                let mut rays = Vec::new();
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        let d = cam.pixel_ray(x, y);
+                        let tg = w.garden.terrain.intersect(o, d, 60.0).unwrap_or(60.0);
+                        rays.push((d, tg));
+                    }
+                }
+                let corners = [
+                    cam.pixel_ray(x0, y0),
+                    cam.pixel_ray(x1 - 1, y0),
+                    cam.pixel_ray(x1 - 1, y1 - 1),
+                    cam.pixel_ray(x0, y1 - 1),
+                ];
+                w.trace_tile(o, corners, &rays, &mut hits);
+                for (&(d, m), h) in rays.iter().zip(&hits) {
+                    assert_eq!(*h, w.trace_plants(o, d, m));
+                    plants += usize::from(h.is_some());
+                }
+            }
+        }
+        assert!(plants > 100, "{plants}");
     }
 }
