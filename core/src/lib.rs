@@ -42,5 +42,6 @@ pub const HEIGHT: usize = 208;
 pub const MAX_PIXELS: usize = WIDTH * HEIGHT;
 /// Widest frame the fixed buffers accept.
 pub const MAX_WIDTH: usize = 1024;
-/// Tallest frame the fixed buffers accept.
-pub const MAX_HEIGHT: usize = 512;
+/// Tallest frame the fixed buffers accept (twice the default; per-row
+/// tables of the soil index are sized by it).
+pub const MAX_HEIGHT: usize = 416;

@@ -213,7 +213,7 @@ const ROW_SLOTS: usize = MAX_HEIGHT + 3 * BLOCK;
 ///
 /// Size: the mask's words (11,648 B) + five `i16` per row slot (two runs'
 /// start and end, a live-row mask: 5 × 1,072 B) + 64 B of flags for rows of
-/// three or more runs + a small header ≈ 16.8 KiB (`size_of::<SoilIndex>()`
+/// three or more runs + a small header = 16,152 bytes at MAX_HEIGHT 416 (`size_of::<SoilIndex>()`
 /// is tested). The words cannot be dropped: an exact count for *any* mask
 /// needs its 86,528 bits, so no index under ~10.6 KiB can be exact; rows of
 /// one or two runs never touch them.
@@ -1033,7 +1033,7 @@ mod tests {
     #[test]
     fn index_size_is_documented() {
         let n = core::mem::size_of::<SoilIndex>();
-        assert!((17_000..=17_300).contains(&n), "SoilIndex is {n} bytes");
+        assert_eq!(n, 16_152, "SoilIndex is {n} bytes");
     }
 
     #[test]
@@ -1198,7 +1198,7 @@ mod tests {
             }
         }
         // Extreme parameters at the widest and tallest geometries.
-        for (w, h) in [(1024, 84), (128, 512)] {
+        for (w, h) in [(1024, 84), (128, 416)] {
             let soil = random_mask(w, h, 3);
             let ix = index_of(&soil);
             let hi = (w as i32 - 1) * ONE_PX;

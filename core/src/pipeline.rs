@@ -173,7 +173,9 @@ impl fmt::Display for Detection {
     }
 }
 
-/// Every buffer of the pipeline. About 150 KiB; see [`Workspace::BYTES`].
+/// Every buffer of the pipeline: 163,040 bytes on every target (grey image
+/// 86,528; three masks 34,968; labeller 10,264; soil index 16,152; GA
+/// 15,120; see [`Workspace::BYTES`]), within [`WORKSPACE_BUDGET`].
 pub struct Workspace {
     grey: [u8; MAX_PIXELS],
     plant: Mask,
@@ -197,6 +199,11 @@ impl Default for Workspace {
         Workspace::new()
     }
 }
+
+/// The budget of a Cortex-M7-class board: every buffer in at most 160 KiB
+/// (the input frame not counted). Checked when the crate compiles.
+pub const WORKSPACE_BUDGET: usize = 160 * 1024;
+const _: () = assert!(Workspace::BYTES <= WORKSPACE_BUDGET);
 
 impl Workspace {
     /// Size in bytes, not counting the input frame.
@@ -432,8 +439,8 @@ mod tests {
     }
 
     #[test]
-    fn workspace_fits_the_budget() {
-        assert!(Workspace::BYTES <= 160 * 1024, "{} bytes", Workspace::BYTES);
+    fn workspace_size_is_as_documented() {
+        assert_eq!(Workspace::BYTES, 163_040);
     }
 
     #[test]
