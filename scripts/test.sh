@@ -13,5 +13,11 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo; echo "== goji-core builds for the Cortex-M7 (no_std, no alloc)"
 cargo build -p goji-core --release --locked --target thumbv7em-none-eabihf
 
+echo; echo "== firmware: lints, build, run under QEMU (exit 0 = every frame bit-exact with the host)"
+(cd firmware-example && cargo fmt --check && cargo clippy --release --locked --features stages -- -D warnings)
+(cd firmware-example && cargo run --release --locked)
+firmware-example/no-panic.sh
+firmware-example/budget.sh
+
 echo; echo "== workspace tests"
 cargo test --workspace --locked
