@@ -44,13 +44,22 @@ fn whole_frame(c: &mut Criterion) {
         });
     }
     let first = ws
-        .detect(&weights, &frame, &DetectorConfig::DEFAULT, &mut SplitMix64::new(7), None)
+        .detect(
+            &weights,
+            &frame,
+            &DetectorConfig::DEFAULT,
+            &mut SplitMix64::new(7),
+            None,
+        )
         .unwrap();
     g.bench_function("default_warm", |b| {
         b.iter(|| {
             let mut rng = SplitMix64::new(8);
             let cfg = DetectorConfig::DEFAULT;
-            black_box(ws.detect(&weights, &frame, &cfg, &mut rng, Some(&first.octagon)).unwrap())
+            black_box(
+                ws.detect(&weights, &frame, &cfg, &mut rng, Some(&first.octagon))
+                    .unwrap(),
+            )
         })
     });
     g.finish();
