@@ -1,0 +1,108 @@
+//! Closed-loop runs on short seeded rows: the robot follows the row without touching plants,
+//! with bounded error, the same seed gives the same track bit for bit, and bad options fail
+//! with the option named.
+
+use goji_sim::SimError;
+use goji_sim::closed_loop::{self, LoopConfig, LoopObserver, NoObserver, StepRecord};
+use goji_sim::scenario::{Scenario, ScenarioOptions};
+
+fn short(name: &str, seed: u64, speed: f32) -> Scenario {
+    Scenario::preset(name, seed)
+        .unwrap()
+        .with_options(&ScenarioOptions {
+            length: Some(4.0),
+            speed: Some(speed),
+            ..ScenarioOptions::default()
+        })
+        .unwrap()
+}
+
+fn cfg() -> LoopConfig {
+    let mut c = LoopConfig::default();
+    c.render.threads = 2;
+    c
+}
+
+#[derive(Default)]
+struct Track(Vec<[u32; 4]>);
+
+impl LoopObserver for Track {
+    fn on_step(&mut self, s: &StepRecord) {
+        let p = s.pose.position;
+        self.0.push([
+            p.x.to_bits(),
+            p.y.to_bits(),
+            p.z.to_bits(),
+            s.pose.yaw.to_bits(),
+        ]);
+    }
+}
+
+#[test]
+fn a_short_straight_row_is_followed_without_contacts_and_the_track_is_reproducible() {
+    let sc = short("straight", 2, 1.0);
+    let w = closed_loop::default_weights();
+    let (mut a, mut b) = (Track::default(), Track::default());
+    let ra = closed_loop::run(&sc, &w, &cfg(), &mut a).unwrap();
+    let rb = closed_loop::run(&sc, &w, &cfg(), &mut b).unwrap();
+    assert!(ra.completed, "{ra:?}");
+    assert_eq!(ra.contacts, 0, "{ra:?}");
+    assert!(ra.cross_track_max_m < 0.10, "{ra:?}");
+    assert!(ra.heading_rms_deg < 3.0, "{ra:?}");
+    assert!(ra.frames > 20);
+    assert!(a.0.len() > 300);
+    assert_eq!(a.0, b.0, "same seed, same track");
+    assert_eq!(ra.contacts, rb.contacts);
+    assert_eq!(
+        ra.cross_track_mean_m.to_bits(),
+        rb.cross_track_mean_m.to_bits()
+    );
+}
+
+#[test]
+fn a_slow_curved_row_is_followed_without_contacts() {
+    let r = closed_loop::run(
+        &short("curved", 3, 0.3),
+        &closed_loop::default_weights(),
+        &cfg(),
+        &mut NoObserver,
+    )
+    .unwrap();
+    assert_eq!(r.contacts, 0, "{r:?}");
+    assert!(r.cross_track_max_m < 0.10, "{r:?}");
+}
+
+#[test]
+fn bad_loop_settings_are_rejected_by_name() {
+    let sc = short("straight", 1, 0.5);
+    let w = closed_loop::default_weights();
+    let bad = [
+        (
+            LoopConfig {
+                camera_hz: 7.0,
+                ..cfg()
+            },
+            "camera_hz",
+        ),
+        (
+            LoopConfig {
+                latency_s: -0.1,
+                ..cfg()
+            },
+            "latency_s",
+        ),
+        (
+            LoopConfig {
+                physics_hz: f32::NAN,
+                ..cfg()
+            },
+            "physics_hz",
+        ),
+    ];
+    for (c, field) in bad {
+        match closed_loop::run(&sc, &w, &c, &mut NoObserver) {
+            Err(SimError::InvalidSpec { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{field}: {other:?}"),
+        }
+    }
+}
