@@ -20,6 +20,13 @@ pub mod render;
 pub mod truth;
 pub mod world;
 
+// Closed loop.
+pub mod closed_loop;
+pub mod control;
+pub mod metrics;
+pub mod robot;
+pub mod scenario;
+
 // Host tools.
 pub mod dataset;
 pub mod tools;

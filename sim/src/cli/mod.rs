@@ -3,6 +3,8 @@
 pub mod dataset;
 pub mod detect;
 pub mod eval;
+pub mod sim;
+pub mod sweep;
 pub mod train;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +29,10 @@ pub enum Command {
     Eval(eval::Args),
     /// Detect the navigation line in image files; overlays and JSON.
     Detect(detect::Args),
+    /// Closed-loop row following in simulation: one seeded scenario, a summary or `--json`.
+    Sim(sim::Args),
+    /// Closed-loop runs over presets × seeds × speeds in parallel: a table and JSON.
+    Sweep(sweep::Args),
 }
 
 /// Runs the parsed command; errors are printed by `main`.
@@ -36,5 +42,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Train(a) => Ok(train::run(a)?),
         Command::Eval(a) => Ok(eval::run(a)?),
         Command::Detect(a) => Ok(detect::run(a)?),
+        Command::Sim(a) => sim::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }
