@@ -637,29 +637,32 @@ impl Garden {
             let p2 = base + dir * reach + Vec3::new(r.range(-0.1, 0.1), r.range(-0.1, 0.1), tip_z);
             let bez =
                 |t: f32| p0 * ((1.0 - t) * (1.0 - t)) + p1 * (2.0 * t * (1.0 - t)) + p2 * (t * t);
-            let segs = 6;
+            // Winter shoots are what the eye sees, so they bend more smoothly (more segments),
+            // are thin (a goji shoot is well under a centimetre), and vary in tone.
+            let segs = if winter { 8 } else { 6 };
             for s in 0..segs {
                 let (t0, t1) = (s as f32 / segs as f32, (s + 1) as f32 / segs as f32);
-                let rad = if winter { 0.016 } else { 0.009 } * (1.0 - t0 * 0.6);
+                let rad = if winter { 0.0095 } else { 0.009 } * (1.0 - t0 * 0.6);
+                let colour = if winter { jitter(bark, r, 0.08) } else { bark };
                 self.twigs.push(Twig {
                     a: bez(t0),
                     b: bez(t1),
                     radius: rad,
-                    colour: bark,
+                    colour,
                 });
                 if winter && s >= 1 {
                     // Side twigs: the leafless shrub is a tangle of thin shoots hanging down.
                     for _ in 0..2 {
                         let a = bez(r.range(t0, t1));
-                        let len = r.range(0.12, 0.35);
+                        let len = r.range(0.1, 0.32);
                         let d =
-                            Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.2, 0.3))
+                            Vec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.4, 0.2))
                                 .normalize();
                         self.twigs.push(Twig {
                             a,
                             b: a + d * len,
-                            radius: r.range(0.004, 0.008),
-                            colour: bark,
+                            radius: r.range(0.0025, 0.005),
+                            colour: jitter(colour, r, 0.06),
                         });
                     }
                 }
@@ -782,7 +785,7 @@ impl Garden {
             if dy.abs() < spec.canopy_radius.0 * 0.5 {
                 continue;
             }
-            let green = jitter(
+            let mut green = jitter(
                 [
                     rng.range(0.06, 0.14),
                     rng.range(0.16, 0.26),
@@ -791,6 +794,10 @@ impl Garden {
                 rng,
                 0.15,
             );
+            if spec.season == Season::Winter {
+                // Winter weeds are dry: straw and brown, a little green left in some.
+                green = mix(green, [0.28, 0.22, 0.13], 0.9);
+            }
             let size = rng.range(0.02, 0.06);
             let blobs = 2 + rng.below(5) as usize;
             for _ in 0..blobs {

@@ -216,11 +216,14 @@ struct ShadowMap {
 
 const SHADOW_BIAS: f32 = 0.05;
 
+/// Side of the shadow-map blocks filled together (parallel rays, one BVH traversal).
+const SHADOW_BLOCK: usize = 4;
+
 /// Side of the pixel tiles whose rays share one BVH traversal.
 const TILE: usize = 8;
 
 impl ShadowMap {
-    fn new(sun: Vec3, camera: &Camera, opts: &RenderOptions) -> ShadowMap {
+    fn new(sun: Vec3, camera: &Camera, texel: f32) -> ShadowMap {
         let helper = if sun.z.abs() < 0.9 {
             Vec3::new(0.0, 0.0, 1.0)
         } else {
@@ -249,7 +252,7 @@ impl ShadowMap {
                 }
             }
         }
-        let mut texel = opts.shadow_texel;
+        let mut texel = texel;
         while ((amax - amin) / texel) * ((bmax - bmin) / texel) > 4.0e6 {
             texel *= 1.5;
         }
@@ -269,6 +272,12 @@ impl ShadowMap {
         }
     }
 
+    fn origin(&self, i: usize, j: usize) -> Vec3 {
+        let a = self.a0 + (i as f32 + 0.5) * self.texel;
+        let b = self.b0 + (j as f32 + 0.5) * self.texel;
+        self.q + self.su * a + self.sv * b
+    }
+
     fn occluder(&mut self, world: &World, i: usize, j: usize) -> f32 {
         let k = j * self.nx + i;
         let Some(&d) = self.depth.get(k) else {
@@ -277,17 +286,46 @@ impl ShadowMap {
         if !d.is_nan() {
             return d;
         }
-        let a = self.a0 + (i as f32 + 0.5) * self.texel;
-        let b = self.b0 + (j as f32 + 0.5) * self.texel;
-        let o = self.q + self.su * a + self.sv * b;
-        let max_t = (o.z + 0.3) / self.sun.z.max(0.05);
-        let d = world
-            .trace_plants(o, -self.sun, max_t)
-            .map_or(f32::INFINITY, |h: Hit| h.t);
-        if let Some(slot) = self.depth.get_mut(k) {
-            *slot = d;
+        // Fill the whole block around the texel with one traversal for its parallel rays.
+        let (i0, j0) = (
+            i / SHADOW_BLOCK * SHADOW_BLOCK,
+            j / SHADOW_BLOCK * SHADOW_BLOCK,
+        );
+        let (i1, j1) = (
+            (i0 + SHADOW_BLOCK).min(self.nx),
+            (j0 + SHADOW_BLOCK).min(self.ny),
+        );
+        let max_t = |o: Vec3| (o.z + 0.3) / self.sun.z.max(0.05);
+        let mut rays = Vec::with_capacity(SHADOW_BLOCK * SHADOW_BLOCK);
+        for jj in j0..j1 {
+            for ii in i0..i1 {
+                let o = self.origin(ii, jj);
+                rays.push((o, max_t(o)));
+            }
         }
-        d
+        let corners = [
+            self.origin(i0, j0),
+            self.origin(i1 - 1, j0),
+            self.origin(i1 - 1, j1 - 1),
+            self.origin(i0, j1 - 1),
+        ];
+        let mut hits = Vec::with_capacity(rays.len());
+        world.trace_parallel(-self.sun, corners, &rays, &mut hits);
+        let mut n = 0;
+        for jj in j0..j1 {
+            for ii in i0..i1 {
+                let t = hits
+                    .get(n)
+                    .copied()
+                    .flatten()
+                    .map_or(f32::INFINITY, |h| h.t);
+                if let Some(slot) = self.depth.get_mut(jj * self.nx + ii) {
+                    *slot = t;
+                }
+                n += 1;
+            }
+        }
+        self.depth.get(k).copied().unwrap_or(f32::INFINITY)
     }
 
     /// Fraction of sun reaching p, in [0, 1], with 2×2 bilinear percentage-closer filtering.
@@ -313,6 +351,63 @@ impl ShadowMap {
         let l01 = lit(i, j + 1);
         let l11 = lit(i + 1, j + 1);
         (l00 * (1.0 - fa) + l10 * fa) * (1.0 - fb) + (l01 * (1.0 - fa) + l11 * fa) * fb
+    }
+}
+
+/// The filmic tone curve with gamma, `255 · (1 − e^(−1.7·lin))^(1/2.2)`, as a table over
+/// √(lin / LIN_MAX) with linear interpolation (the curve is steep near black, so the table is
+/// denser there); within a few hundredths of a level of the formula, at a fraction of its cost.
+struct ToneCurve {
+    table: Vec<f32>,
+}
+
+const TONE_STEPS: usize = 1024;
+/// Beyond this linear value the curve is within 0.3 levels of white; it is clamped there.
+const LIN_MAX: f32 = 4.0;
+
+impl ToneCurve {
+    fn exact(lin: f32) -> f32 {
+        (1.0 - (-1.7 * lin).exp()).powf(1.0 / 2.2) * 255.0
+    }
+
+    fn new() -> ToneCurve {
+        let table = (0..=TONE_STEPS + 1)
+            .map(|k| {
+                let u = (k.min(TONE_STEPS)) as f32 / TONE_STEPS as f32;
+                Self::exact(u * u * LIN_MAX)
+            })
+            .collect();
+        ToneCurve { table }
+    }
+
+    fn map(&self, lin: f32) -> f32 {
+        let u = (lin.clamp(0.0, LIN_MAX) / LIN_MAX).sqrt() * TONE_STEPS as f32;
+        let i = (u as usize).min(TONE_STEPS);
+        let f = u - i as f32;
+        let a = self.table.get(i).copied().unwrap_or(255.0);
+        let b = self.table.get(i + 1).copied().unwrap_or(a);
+        a + (b - a) * f
+    }
+}
+
+/// Coarse-to-fine texel ratio of the two shadow cascades.
+const CASCADE: f32 = 3.0;
+
+/// Two shadow maps: the fine one where a pixel is smaller than a coarse texel, the coarse one
+/// farther away, where fine texels would only alias (and each pixel would need its own rays).
+struct Shadows {
+    fine: ShadowMap,
+    coarse: ShadowMap,
+}
+
+impl Shadows {
+    /// Sun fraction at `p`, seen by a pixel of `footprint` metres there.
+    fn light(&mut self, world: &World, p: Vec3, footprint: f32) -> f32 {
+        if footprint < self.coarse.texel * 0.5 {
+            self.fine.light(world, p)
+        } else {
+            self.coarse.light(world, p)
+        }
     }
 }
 
@@ -394,6 +489,7 @@ impl<'w> Renderer<'w> {
         let cy = h as f32 * 0.5;
         let rmax2 = cx * cx + cy * cy;
         let seed = (opts.noise_seed ^ (opts.noise_seed >> 32)) as u32;
+        let tone = ToneCurve::new();
         for (i, c) in colour.iter().enumerate() {
             let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
             let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
@@ -403,8 +499,7 @@ impl<'w> Renderer<'w> {
                     * 1.7;
             for (ch, &v) in c.iter().enumerate() {
                 let lin = (v * self.lighting.exposure * vig).max(0.0);
-                let toned = 1.0 - (-1.7 * lin).exp();
-                let srgb = toned.powf(1.0 / 2.2) * 255.0;
+                let srgb = tone.map(lin);
                 let chroma = (hash3(x as i32, y as i32, ch as i32, seed) - 0.5) * 1.2;
                 let n = opts.sensor_noise * (lum_noise + chroma);
                 rgb.push((srgb + n).round().clamp(0.0, 255.0) as u8);
@@ -428,12 +523,13 @@ impl<'w> Renderer<'w> {
     fn render_rows(&self, camera: &Camera, opts: &RenderOptions, row0: usize, out: &mut [Sample]) {
         let w = camera.intrinsics.width;
         let rows = out.len() / w.max(1);
-        let mut shadow = self
-            .lighting
-            .sun_dir
-            .map(|s| ShadowMap::new(s, camera, opts));
+        let mut shadow = self.lighting.sun_dir.map(|s| Shadows {
+            fine: ShadowMap::new(s, camera, opts.shadow_texel),
+            coarse: ShadowMap::new(s, camera, opts.shadow_texel * CASCADE),
+        });
         let o = camera.pose.position;
         let terrain = &self.garden().terrain;
+        let px_angle = 1.0 / camera.intrinsics.focal();
         // Primary rays go tile by tile through one BVH traversal per tile (same hits as one
         // traversal per ray; see World::trace_tile).
         let mut tile: Vec<(usize, Vec3, Option<f32>)> = Vec::with_capacity(TILE * TILE);
@@ -462,7 +558,7 @@ impl<'w> Renderer<'w> {
                 self.world.trace_tile(o, corners, &rays, &mut hits);
                 for (&(k, d, tg), &hit) in tile.iter().zip(&hits) {
                     if let Some(s) = out.get_mut(k) {
-                        *s = self.sample(o, d, hit, tg, &mut shadow);
+                        *s = self.sample(o, d, hit, tg, px_angle, &mut shadow);
                     }
                 }
             }
@@ -475,18 +571,23 @@ impl<'w> Renderer<'w> {
         d: Vec3,
         hit: Option<Hit>,
         tg: Option<f32>,
-        shadow: &mut Option<ShadowMap>,
+        px_angle: f32,
+        shadow: &mut Option<Shadows>,
     ) -> Sample {
         let (colour, plant, depth) = match (hit, tg) {
             (Some(h), _) => {
                 let p = o + d * h.t;
-                let light = shadow.as_mut().map_or(1.0, |m| m.light(self.world, p));
+                let light = shadow
+                    .as_mut()
+                    .map_or(1.0, |m| m.light(self.world, p, h.t * px_angle));
                 (self.shade_plant(h, p, d, light), true, h.t)
             }
             (None, Some(t)) => {
                 let p = o + d * t;
-                let light = shadow.as_mut().map_or(1.0, |m| m.light(self.world, p));
-                (self.shade_ground(p, d, light), false, t)
+                let light = shadow
+                    .as_mut()
+                    .map_or(1.0, |m| m.light(self.world, p, t * px_angle));
+                (self.shade_ground(p, t * px_angle, light), false, t)
             }
             (None, None) => (self.sky(d), false, f32::INFINITY),
         };
@@ -521,7 +622,10 @@ impl<'w> Renderer<'w> {
         }
     }
 
-    fn shade_ground(&self, p: Vec3, d: Vec3, light: f32) -> [f32; 3] {
+    /// Soil at `p`; `footprint` is the pixel's size on the ground (m, across the view), so
+    /// texture finer than a pixel fades to its mean instead of aliasing into noise (and is then
+    /// not evaluated).
+    fn shade_ground(&self, p: Vec3, footprint: f32, light: f32) -> [f32; 3] {
         let g = self.garden();
         let seed = g.texture_seed;
         let spec = &g.spec;
@@ -531,9 +635,22 @@ impl<'w> Renderer<'w> {
         let rut = 1.0 - ((c_dist - g.rut_offset).abs() / 0.14).min(1.0);
         // Albedo: large patches, clods, grain; ruts compacted and smoother.
         let patches = 0.82 + 0.36 * crate::noise::fbm2(p.x * 0.6, p.y * 0.6, 3, seed);
-        let (clod_n, clod_gx, clod_gy) = clod_noise(p.x, p.y, seed);
+        let coarse = smoothstep(0.02, 0.04, footprint);
+        let fine = smoothstep(0.006, 0.012, footprint);
+        let (clod_n, clod_gx, clod_gy) = if coarse < 1.0 {
+            let (n, gx, gy) = clod_noise(p.x, p.y, seed);
+            let keep = 1.0 - coarse;
+            (0.5 + (n - 0.5) * keep, gx * keep, gy * keep)
+        } else {
+            (0.5, 0.0, 0.0)
+        };
         let clod = 0.8 + 0.4 * smoothstep(0.25, 0.75, clod_n) * (1.0 - 0.6 * rut);
-        let grain = 0.9 + 0.2 * value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11);
+        let grain_n = if fine < 1.0 {
+            0.5 + (value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11) - 0.5) * (1.0 - fine)
+        } else {
+            0.5
+        };
+        let grain = 0.9 + 0.2 * grain_n;
         let mut albedo = mul(g.soil_colour, patches * clod * grain * (1.0 - 0.1 * rut));
         // Litter and damp soil under the canopies.
         let under = 1.0
@@ -575,7 +692,6 @@ impl<'w> Renderer<'w> {
         );
         let ao = 0.3 + 0.7 * open;
         let sky = mul(self.lighting.sky_colour, ao * (0.6 + 0.4 * n.z));
-        let _ = d;
         modulate(albedo, add(self.direct(n, light), sky))
     }
 
@@ -639,8 +755,10 @@ impl<'w> Renderer<'w> {
                 let n = (p - (tw.a + ab * t)).normalize();
                 let tone = 0.75 + 0.5 * value3(p.x * 60.0, p.y * 60.0, p.z * 60.0, seed ^ 5);
                 let albedo = mul(tw.colour, tone);
+                // Winter shoots stand in the open (no foliage around them), summer ones in the shade
+                // of the leaves.
                 let ao = if self.garden().spec.season == crate::garden::Season::Winter {
-                    0.9
+                    0.75
                 } else {
                     0.45
                 };
@@ -652,7 +770,7 @@ impl<'w> Renderer<'w> {
                     ),
                 )
             }
-            Material::Soil => self.shade_ground(p, d, light),
+            Material::Soil => self.shade_ground(p, 0.0, light),
         }
     }
 
@@ -722,4 +840,27 @@ fn motion_blur(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tone_table_follows_the_formula() {
+        let t = ToneCurve::new();
+        let mut worst = 0.0f32;
+        for k in 0..20_000 {
+            let lin = k as f32 * 0.00025;
+            let want = if lin <= LIN_MAX {
+                ToneCurve::exact(lin)
+            } else {
+                ToneCurve::exact(LIN_MAX)
+            };
+            worst = worst.max((t.map(lin) - want).abs());
+        }
+        assert!(worst < 0.05, "worst error {worst} levels");
+        assert!((ToneCurve::exact(100.0) - t.map(100.0)).abs() < 0.3);
+        assert_eq!(t.map(0.0), 0.0);
+    }
 }

@@ -55,8 +55,13 @@ enum Part {
         blob: u32,
         weed: bool,
     },
-    /// A branch capsule (index into `garden.twigs`), tested by parry's capsule ray cast.
-    Twig { twig: u32 },
+    /// A branch capsule (index into `garden.twigs`): segment a → a + ab, radius r.
+    Twig {
+        twig: u32,
+        a: Vec3,
+        ab: Vec3,
+        r: f32,
+    },
 }
 
 impl std::fmt::Debug for World {
@@ -80,6 +85,51 @@ fn untag(data: u128) -> (Material, usize) {
         _ => Material::Soil,
     };
     (m, (data & u64::MAX as u128) as usize)
+}
+
+/// Entry distance of the unit ray o + t·d into the capsule around segment a → a + ab of radius
+/// r (0 if o is inside; None if missed or behind). Analytic (cylinder body, then the end
+/// spheres), the same surface as the Rapier capsule collider, without a collider lookup.
+fn capsule_hit(o: Vec3, d: Vec3, a: Vec3, ab: Vec3, r: f32) -> Option<f32> {
+    let oa = o - a;
+    let baba = ab.dot(ab);
+    let bard = ab.dot(d);
+    let baoa = ab.dot(oa);
+    let rdoa = d.dot(oa);
+    let oaoa = oa.dot(oa);
+    let qa = baba - bard * bard;
+    let qb = baba * rdoa - baoa * bard;
+    let qc = baba * oaoa - baoa * baoa - r * r * baba;
+    // Inside: within r of the segment.
+    let s = (baoa / baba.max(1e-12)).clamp(0.0, 1.0);
+    let rel = oa - ab * s;
+    if rel.dot(rel) <= r * r {
+        return Some(0.0);
+    }
+    if qa > 1e-12 {
+        let h = qb * qb - qa * qc;
+        if h < 0.0 {
+            return None;
+        }
+        let t = (-qb - h.sqrt()) / qa;
+        let y = baoa + t * bard;
+        if y > 0.0 && y < baba {
+            return (t >= 0.0).then_some(t);
+        }
+    }
+    // An end sphere: the one on the side the body test left from.
+    let mut best: Option<f32> = None;
+    for c in [oa, o - (a + ab)] {
+        let b = d.dot(c);
+        let h = b * b - (c.dot(c) - r * r);
+        if h >= 0.0 {
+            let t = -b - h.sqrt();
+            if t >= 0.0 && best.is_none_or(|x| t < x) {
+                best = Some(t);
+            }
+        }
+    }
+    best
 }
 
 /// Gap test for a point on a leaf cluster: pure function of the point, so shadows and views agree.
@@ -166,7 +216,15 @@ impl World {
                     },
                     None => Part::None,
                 },
-                Material::Bark => Part::Twig { twig: index as u32 },
+                Material::Bark => match garden.twigs.get(index) {
+                    Some(tw) => Part::Twig {
+                        twig: index as u32,
+                        a: tw.a,
+                        ab: tw.b - tw.a,
+                        r: tw.radius,
+                    },
+                    None => Part::None,
+                },
                 Material::Soil => Part::None,
             };
             if let Some(slot) = parts.get_mut(k) {
@@ -328,6 +386,113 @@ impl World {
         }));
     }
 
+    /// [`World::trace_tile`] for parallel rays (a block of shadow-map texels): all rays share
+    /// the unit direction `dir` and start on one plane perpendicular to it; `rays` holds
+    /// (origin, max_t) and `corners` the origins of the block's four corner rays, in order
+    /// around it. Same hits as [`World::trace_plants`] per ray, ties to the smaller index.
+    pub fn trace_parallel(
+        &self,
+        dir: Vec3,
+        corners: [Vec3; 4],
+        rays: &[(Vec3, f32)],
+        hits: &mut Vec<Option<Hit>>,
+    ) {
+        use std::cell::{Cell, RefCell};
+        let centroid = (corners[0] + corners[1] + corners[2] + corners[3]) * 0.25;
+        let mut planes = [(Vec3::ZERO, 0.0f32); 4];
+        for (k, plane) in planes.iter_mut().enumerate() {
+            let a = corners[k];
+            let n = (corners[(k + 1) % 4] - a).cross(dir);
+            let n = if n.dot(centroid - a) < 0.0 { -n } else { n };
+            let n = n.normalize_or_zero();
+            *plane = (n, n.dot(a));
+        }
+        let o0 = corners[0];
+        let best: RefCell<Vec<(f32, u32)>> =
+            RefCell::new(rays.iter().map(|&(_, m)| (m, u32::MAX)).collect());
+        let limit = Cell::new(rays.iter().fold(0.0f32, |a, &(_, m)| a.max(m)));
+        let node_cost = |node: &BvhNode, _: f32| -> f32 {
+            let (lo, hi) = (node.mins(), node.maxs());
+            // Nearest point of the box along the rays (they all start on one plane ⟂ dir).
+            let near = Vec3::new(
+                if dir.x > 0.0 { lo.x } else { hi.x },
+                if dir.y > 0.0 { lo.y } else { hi.y },
+                if dir.z > 0.0 { lo.z } else { hi.z },
+            );
+            let t = (near - o0).dot(dir);
+            if t > limit.get() {
+                return f32::MAX;
+            }
+            for &(n, off) in &planes {
+                let p = Vec3::new(
+                    if n.x > 0.0 { hi.x } else { lo.x },
+                    if n.y > 0.0 { hi.y } else { lo.y },
+                    if n.z > 0.0 { hi.z } else { lo.z },
+                );
+                if n.dot(p) - off < -0.01 {
+                    return f32::MAX;
+                }
+            }
+            t.max(0.0)
+        };
+        let seed = self.garden.texture_seed;
+        let leaf = |id: u32, _: f32| -> Option<f32> {
+            let mut best = best.borrow_mut();
+            let mut changed = false;
+            match self.parts.get(id as usize) {
+                Some(&Part::Ball {
+                    centre, r2, gap, ..
+                }) => {
+                    let lb = ((centre - o0).dot(dir) - r2.sqrt()).max(0.0);
+                    for (&(o, _), b) in rays.iter().zip(best.iter_mut()) {
+                        if lb > b.0 {
+                            continue;
+                        }
+                        let oc = o - centre;
+                        let bq = oc.dot(dir);
+                        let disc = bq * bq - (oc.dot(oc) - r2);
+                        if disc < 0.0 {
+                            continue;
+                        }
+                        let sq = disc.sqrt();
+                        if -bq + sq < 0.0 {
+                            continue;
+                        }
+                        let t = (-bq - sq).max(0.0);
+                        if (t < b.0 || (t == b.0 && id < b.1)) && !is_gap(o + dir * t, gap, seed) {
+                            *b = (t, id);
+                            changed = true;
+                        }
+                    }
+                }
+                Some(Part::Twig { .. }) => {
+                    for (&(o, _), b) in rays.iter().zip(best.iter_mut()) {
+                        if let Some(t) = self.leaf_hit(id, &Ray::new(o, dir), b.0)
+                            && (t < b.0 || (t == b.0 && id < b.1))
+                        {
+                            *b = (t, id);
+                            changed = true;
+                        }
+                    }
+                }
+                _ => {}
+            }
+            if changed {
+                limit.set(best.iter().fold(0.0f32, |a, b| a.max(b.0)));
+            }
+            None
+        };
+        let _ = self.render_bvh.find_best(f32::MAX, node_cost, leaf);
+        hits.clear();
+        hits.extend(best.into_inner().into_iter().map(|(t, id)| {
+            if id == u32::MAX {
+                None
+            } else {
+                self.hit_of(id, t)
+            }
+        }));
+    }
+
     /// Distance to collider `id` along `ray` if it is a plant part hit before `best` (a leaf
     /// cluster entered through a leaf gap does not count).
     fn leaf_hit(&self, id: u32, ray: &Ray, best: f32) -> Option<f32> {
@@ -354,9 +519,8 @@ impl World {
                 }
                 Some(t)
             }
-            Part::Twig { .. } => {
-                let (co, _) = self.physics.colliders.get_unknown_gen(id)?;
-                co.shape().cast_ray(co.position(), ray, best, true)
+            Part::Twig { a, ab, r, .. } => {
+                capsule_hit(ray.origin, ray.dir, a, ab, r).filter(|&t| t <= best)
             }
         }
     }
@@ -368,7 +532,7 @@ impl World {
                 material: if weed { Material::Weed } else { Material::Leaf },
                 index: blob as usize,
             }),
-            Part::Twig { twig } => Some(Hit {
+            Part::Twig { twig, .. } => Some(Hit {
                 t,
                 material: Material::Bark,
                 index: twig as usize,
@@ -427,6 +591,59 @@ mod tests {
     }
 
     #[test]
+    fn capsule_hit_agrees_with_the_rapier_capsule() {
+        let mut rng = crate::noise::Rng::new(3);
+        let mut hits = 0;
+        for _ in 0..5000 {
+            let a = Vec3::new(
+                rng.range(-0.3, 0.3),
+                rng.range(-0.3, 0.3),
+                rng.range(0.5, 1.0),
+            );
+            let b = a + Vec3::new(
+                rng.range(-0.4, 0.4),
+                rng.range(-0.4, 0.4),
+                rng.range(-0.4, 0.4),
+            );
+            let r = rng.range(0.003, 0.05);
+            let o = Vec3::new(
+                rng.range(-2.0, -1.0),
+                rng.range(-0.5, 0.5),
+                rng.range(0.2, 1.4),
+            );
+            let target = a
+                + (b - a) * rng.range(-0.2, 1.2)
+                + Vec3::new(rng.normal(), rng.normal(), rng.normal()) * (r * 0.7);
+            let d = (target - o).normalize();
+            let shape = ColliderBuilder::capsule_from_endpoints(a, b, r).build();
+            let want = shape
+                .shape()
+                .cast_ray(shape.position(), &Ray::new(o, d), 100.0, true);
+            let got = capsule_hit(o, d, a, b - a, r);
+            let surface = |t: f32| {
+                let p = o + d * t;
+                let s = ((p - a).dot(b - a) / (b - a).dot(b - a)).clamp(0.0, 1.0);
+                (p - (a + (b - a) * s)).length() - r
+            };
+            match (want, got) {
+                (Some(w), Some(g)) => {
+                    // Ours is analytic (to f32 rounding); Rapier's capsule cast is iterative and looser.
+                    assert!(surface(g).abs() < 5e-4, "{g}: {}", surface(g));
+                    assert!((w - g).abs() < 5e-3, "{w} vs {g}");
+                    hits += 1;
+                }
+                (None, None) => {}
+                // Grazing rays may round either way.
+                (w, g) => {
+                    let t = w.or(g).unwrap_or(0.0);
+                    assert!(surface(t).abs() < 2e-3, "{w:?} vs {g:?}");
+                }
+            }
+        }
+        assert!(hits > 1000, "{hits}");
+    }
+
+    #[test]
     fn tile_traversal_finds_what_single_rays_find() {
         use crate::camera::{Camera, CameraPose, Intrinsics};
         let g = Garden::generate(&GardenSpec::default(), 8).unwrap();
@@ -475,5 +692,30 @@ mod tests {
             }
         }
         assert!(plants > 100, "{plants}");
+        // Parallel rays (shadow-map blocks) from a plane above the garden, sun low and high.
+        for sun in [Vec3::new(0.3, 0.8, 0.5), Vec3::new(-0.2, 0.1, 0.97)] {
+            let sun = sun.normalize();
+            let su = sun.cross(Vec3::Z).normalize();
+            let sv = sun.cross(su).normalize();
+            let q = c + sun * 6.0;
+            let mut hit_some = 0;
+            for blk in 0..40 {
+                let (a0, b0) = (-2.0 + 0.1 * blk as f32, -1.5 + 0.07 * blk as f32);
+                let org = |i: usize, j: usize| {
+                    q + su * (a0 + 0.03 * i as f32) + sv * (b0 + 0.03 * j as f32)
+                };
+                let rays: Vec<(Vec3, f32)> = (0..4)
+                    .flat_map(|j| (0..4).map(move |i| (i, j)))
+                    .map(|(i, j)| (org(i, j), 12.0))
+                    .collect();
+                let corners = [org(0, 0), org(3, 0), org(3, 3), org(0, 3)];
+                w.trace_parallel(-sun, corners, &rays, &mut hits);
+                for (&(o, m), h) in rays.iter().zip(&hits) {
+                    assert_eq!(*h, w.trace_plants(o, -sun, m));
+                    hit_some += usize::from(h.is_some());
+                }
+            }
+            assert!(hit_some > 50, "{hit_some}");
+        }
     }
 }
