@@ -13,9 +13,10 @@
 //! 32767), the output accumulator is `i64`. See [`crate::net`] for the
 //! sigmoid tables and the accuracy bound.
 //!
-//! [`Weights::colour_rule`] is a hand-set net (an excess-green rule). Until
-//! the simulator's trained weights exist, tests and callers use it or nets
-//! built in the test itself; it is not a trained net.
+//! [`builtin`] is the trained default net ([`DEFAULT_BLOB`], compiled in; made
+//! by `scripts/train-default-weights.sh` from simulator frames of all four
+//! lighting categories). [`Weights::colour_rule`] is a hand-set net (an
+//! excess-green rule) for tests; it is not a trained net.
 //!
 //! # Blob format, version 1 (all integers little-endian)
 //!
@@ -71,6 +72,18 @@ pub const SHIFT2_MAX: u8 = 16;
 const HEADER_LEN: usize = 16;
 const PAYLOAD_LEN: usize = 2 * (HIDDEN * INPUTS + HIDDEN + HIDDEN + 1);
 const CRC_OFFSET: usize = HEADER_LEN + PAYLOAD_LEN;
+
+/// The trained default weights as a version-1 blob. Reproduce them bit for
+/// bit with `scripts/train-default-weights.sh` (simulator `--paper-split`
+/// frames 1–100, seed 1).
+pub const DEFAULT_BLOB: &[u8] = include_bytes!("default_weights.bin");
+
+/// The built-in net parsed from [`DEFAULT_BLOB`]. The blob is checked by a
+/// test, so the hand-set [`Weights::colour_rule`] fallback is unreachable in
+/// a tested build; it exists so this never panics.
+pub fn builtin() -> Weights {
+    Weights::parse(DEFAULT_BLOB).unwrap_or_else(|_| Weights::colour_rule())
+}
 
 /// Float net as in the paper: inputs are bytes/255 (0..1), sigmoid hidden and
 /// output units. The reference the fixed-point net is measured against.
@@ -729,6 +742,14 @@ pub(crate) mod tests {
         let w = Weights::quantise(&f).unwrap();
         assert_eq!(w.shift1(), 14);
         assert_eq!(w.shift2(), 12);
+    }
+
+    #[test]
+    fn builtin_blob_parses_and_is_trained() {
+        let w = Weights::parse(DEFAULT_BLOB).unwrap();
+        assert_eq!(builtin(), w);
+        assert_ne!(w, Weights::colour_rule());
+        assert_eq!(&w.to_blob()[..], DEFAULT_BLOB);
     }
 
     #[test]

@@ -26,6 +26,9 @@ pub struct Args {
     /// Seed of the GA (per frame mixed with the frame's name).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Override the closing-disk radius of every config (experiments; the paper's is 8).
+    #[arg(long)]
+    pub closing_radius: Option<u8>,
 }
 
 fn pct(v: f64) -> String {
@@ -130,7 +133,11 @@ pub fn run(a: Args) -> Result<(), ToolError> {
     );
     let mut reports = Vec::new();
     for (name, cfg) in &configs {
-        let r = evaluate(&frames, &weights, cfg, a.seed, &mut || bar.inc(1))?;
+        let mut cfg = *cfg;
+        if let Some(r) = a.closing_radius {
+            cfg.closing_radius = r;
+        }
+        let r = evaluate(&frames, &weights, &cfg, a.seed, &mut || bar.inc(1))?;
         reports.push((*name, r));
     }
     bar.finish_and_clear();

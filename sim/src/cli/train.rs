@@ -93,12 +93,8 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let (net, losses) = train(&samples, &opts, |epoch, loss| {
-        let line = format!("epoch {:4}  loss {loss:.6}", epoch + 1);
-        if bar.is_hidden() {
-            println!("{line}");
-        } else {
-            bar.println(line);
-        }
+        // Through `suspend`, so the line is printed whether or not the bar is drawn.
+        bar.suspend(|| println!("epoch {:4}  loss {loss:.6}", epoch + 1));
         bar.set_message(format!("loss {loss:.5}"));
         bar.inc(1);
     })?;

@@ -130,12 +130,22 @@ pub fn line_errors(d: &Detection, truth: &TrueLine, height: usize) -> Option<(f6
         .zip(&d.line.cols_q6)
         .map(|(&r, &c)| (f64::from(r), f64::from(c) / 64.0))
         .collect();
-    let (ad, bd) = fit_line(&det)?;
+    point_line_errors(&det, truth, height)
+}
+
+/// [`line_errors`] for a line given as points.
+pub fn point_line_errors(
+    det: &[(f64, f64)],
+    truth: &TrueLine,
+    height: usize,
+) -> Option<(f64, f64)> {
+    let (ad, bd) = fit_line(det)?;
     let (at, bt) = fit_line(&truth.points)?;
     let bottom = height.saturating_sub(1) as f64;
-    let angle = (ad.atan() - at.atan()).abs().to_degrees();
-    let offset = ((ad * bottom + bd) - (at * bottom + bt)).abs();
-    Some((angle, offset))
+    Some((
+        (ad.atan() - at.atan()).abs().to_degrees(),
+        ((ad * bottom + bd) - (at * bottom + bt)).abs(),
+    ))
 }
 
 /// FNV-1a of the frame name: the GA seed of a frame depends on its name and the run's seed only,
@@ -185,7 +195,6 @@ struct StageBench {
     grey: Vec<u8>,
     plant: Mask,
     tmp: Mask,
-    tmp2: Mask,
     soil: Mask,
     labeler: Box<Labeler>,
 }
@@ -204,7 +213,6 @@ pub fn evaluate(
         grey: Vec::new(),
         plant: Mask::new(g),
         tmp: Mask::new(g),
-        tmp2: Mask::new(g),
         soil: Mask::new(g),
         labeler: Box::new(Labeler::new()),
     };
@@ -229,17 +237,18 @@ pub fn evaluate(
         let t_otsu = ns(t);
         let t = Instant::now();
         bench.tmp.reset(geometry);
-        bench.tmp2.reset(geometry);
         bench.soil.reset(geometry);
-        denoise::paper_denoise(
+        // A labeller overflow is a "cluttered" frame for the pipeline, not an error.
+        match denoise::paper_denoise(
             &bench.plant,
             cfg.closing_radius,
             &mut bench.labeler,
             &mut bench.tmp,
-            &mut bench.tmp2,
             &mut bench.soil,
-        )
-        .map_err(err)?;
+        ) {
+            Ok(_) | Err(goji_core::Error::TooManyRegions { .. }) => {}
+            Err(e) => return Err(err(e)),
+        }
         let t_denoise = ns(t);
 
         // The detection itself.
@@ -306,7 +315,7 @@ pub fn evaluate(
 /// Builds the fixed-point net the tools use: a blob file if given, else the built-in weights.
 pub fn load_weights(path: Option<&std::path::Path>) -> Result<Weights, ToolError> {
     match path {
-        None => Ok(Weights::colour_rule()),
+        None => Ok(goji_core::weights::builtin()),
         Some(p) => {
             let bytes = std::fs::read(p).map_err(|e| ToolError::io(p, e))?;
             Weights::parse(&bytes).map_err(|e| ToolError::core(p, e))

@@ -178,13 +178,14 @@ pub fn list_dataset(dir: &Path) -> Result<Vec<FrameFiles>, ToolError> {
         let Some((stem, ext)) = file.rsplit_once('.') else {
             continue;
         };
-        if IMAGE_EXTS.contains(&ext.to_ascii_lowercase().as_str()) && !stem.contains('.') {
-            if let Some(prev) = images.insert(stem.to_string(), path.clone()) {
-                return Err(ToolError::dataset(
-                    &path,
-                    format!("two images for frame {stem}: also {}", prev.display()),
-                ));
-            }
+        if IMAGE_EXTS.contains(&ext.to_ascii_lowercase().as_str())
+            && !stem.contains('.')
+            && let Some(prev) = images.insert(stem.to_string(), path.clone())
+        {
+            return Err(ToolError::dataset(
+                &path,
+                format!("two images for frame {stem}: also {}", prev.display()),
+            ));
         }
     }
     for (stem, mask) in &masks {
@@ -227,8 +228,11 @@ struct SplitFile {
     test: Vec<String>,
 }
 
+/// (train, test) frame stems of `split.json`.
+pub type SplitLists = (Vec<String>, Vec<String>);
+
 /// Reads `dir/split.json` if it exists: (train, test) stems.
-pub fn load_split(dir: &Path) -> Result<Option<(Vec<String>, Vec<String>)>, ToolError> {
+pub fn load_split(dir: &Path) -> Result<Option<SplitLists>, ToolError> {
     let path = dir.join("split.json");
     if !path.is_file() {
         return Ok(None);

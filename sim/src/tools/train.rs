@@ -186,7 +186,7 @@ pub fn train(
     if samples.is_empty() {
         return Err(ToolError::Option("no training samples".into()));
     }
-    let mut rng = Rng::new(opts.seed ^ 0x5452_4149_4e); // "TRAIN"
+    let mut rng = Rng::new(opts.seed ^ 0x0054_5241_494e); // "TRAIN"
     let mut net = initial_net(&mut rng);
     let mut vel = FloatWeights::default();
     let mut order: Vec<usize> = (0..samples.len()).collect();
@@ -220,6 +220,8 @@ pub fn train(
             total += f64::from(0.5 * (d - o) * (d - o));
             // dE/dz2 for E = ½(d − o)², o = σ(z2).
             let delta_o = (o - d) * o * (1.0 - o);
+            // One index walks seven parallel arrays (weights, velocities, activations).
+            #[allow(clippy::needless_range_loop)]
             for j in 0..HIDDEN {
                 let h = hidden[j];
                 // Back-propagate through the weight as it was in the forward pass.
