@@ -58,7 +58,7 @@ pub fn run(a: Args) -> Result<(), ToolError> {
                 if !a.json {
                     let l = &d.json.line;
                     println!(
-                        "{}: {} fitness {:.2}% line cols {:.1} {:.1} {:.1} {:.1} at rows {:?}{}",
+                        "{}: {} fitness {:.2}% line cols {:.1} {:.1} {:.1} {:.1} at rows {:?}{}\n  {}",
                         path.display(),
                         if d.json.confident {
                             "confident"
@@ -73,7 +73,8 @@ pub fn run(a: Args) -> Result<(), ToolError> {
                         l.rows,
                         d.overlay
                             .as_ref()
-                            .map_or_else(String::new, |p| format!(" -> {}", p.display()))
+                            .map_or_else(String::new, |p| format!(" -> {}", p.display())),
+                        d.text
                     );
                 }
                 json.push(d.json);
