@@ -15,7 +15,7 @@
 # rerun this script and commit the new blob with it.
 #
 # Usage: scripts/train-default-weights.sh [DATASET_DIR]   (default: target/default-weights-data)
-# Takes about 1.5 minutes on 2 idle cores after the build (render ~60 s, training ~10 s CPU).
+# Measured: 65 s wall for the whole script (incremental build, render, training ~9 s CPU).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TARGET="${CARGO_TARGET_DIR:-target}"
