@@ -341,7 +341,7 @@ impl Workspace {
         }
         let line = NavLine::from_octagon(&result.best, geometry.height());
         let fit_q16 = result.fitness.q16();
-        let no_line = if !result.best.is_plausible(geometry) {
+        let no_line = if !is_corridor(&result.best, geometry) {
             Some(NoLine::Implausible)
         } else if fit_q16 < cfg.min_fitness_q16 {
             Some(NoLine::PoorFit)
@@ -381,6 +381,28 @@ impl Workspace {
     pub fn soil_mask(&self) -> &Mask {
         &self.soil
     }
+}
+
+/// Whether an octagon reads as a corridor: [`Octagon::is_plausible`] except
+/// that the top chord may cross by up to a quarter of the width. A camera that
+/// sees the far end of the row sees the soil wedge close below row 0; the
+/// template rows above the apex are then empty whatever the top chord does,
+/// and its midpoint still marks the apex.
+fn is_corridor(oct: &Octagon, geometry: crate::Geometry) -> bool {
+    if oct.is_plausible(geometry) {
+        return true;
+    }
+    let mut open_top = *oct;
+    let slack = (geometry.width() as i32 / 4) * crate::octagon::ONE_PX;
+    let (l, r) = (oct.x[0], oct.x[1]);
+    if l - r > slack {
+        return false;
+    }
+    // Judge the rest with the top chord opened around its midpoint.
+    let mid = (l + r) / 2;
+    open_top.x[0] = mid - crate::octagon::ONE_PX;
+    open_top.x[1] = mid + crate::octagon::ONE_PX;
+    open_top.is_plausible(geometry)
 }
 
 /// Maps fitness above the acceptance floor linearly onto 1..=255; 0 when a
@@ -467,6 +489,20 @@ mod tests {
             assert!((*c as f32 / 64.0 - t).abs() < 5.0, "{d}");
         }
         assert!(d.line.angle_deg() > 20.0, "{d}");
+    }
+
+    #[test]
+    fn a_closed_top_chord_is_still_a_corridor() {
+        let g = crate::Geometry::DEFAULT;
+        let open = Octagon::from_px([200, 216, 260, 300, 356, 60, 100, 150]);
+        let apex = Octagon::from_px([212, 204, 260, 300, 356, 60, 100, 150]);
+        let crossed_far = Octagon::from_px([330, 100, 260, 300, 356, 60, 100, 150]);
+        let pinched_low = Octagon::from_px([200, 216, 260, 300, 100, 300, 100, 150]);
+        assert!(is_corridor(&open, g));
+        assert!(is_corridor(&apex, g));
+        assert!(!apex.is_plausible(g));
+        assert!(!is_corridor(&crossed_far, g));
+        assert!(!is_corridor(&pinched_low, g));
     }
 
     #[test]
