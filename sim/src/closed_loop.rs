@@ -323,7 +323,7 @@ pub fn run(
         odo.y = pose.position.y;
         odo.yaw = pose.yaw;
 
-        if step >= settle_steps && (step - settle_steps) % steps_per_frame == 0 {
+        if step >= settle_steps && (step - settle_steps).is_multiple_of(steps_per_frame) {
             let camera = robot.camera(&world.physics)?;
             let mut opts = cfg.render.clone();
             opts.noise_seed = mix64(scenario.light_seed() ^ u64::from(frames));
