@@ -86,7 +86,10 @@ impl fmt::Display for WeightsError {
             WeightsError::BadShape => write!(f, "layer sizes are not 27-27-1"),
             WeightsError::BadScale => write!(f, "fixed-point scale out of range"),
             WeightsError::BadChecksum { stored, computed } => {
-                write!(f, "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}")
+                write!(
+                    f,
+                    "checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
+                )
             }
             WeightsError::TrailingBytes => write!(f, "trailing bytes after the blob"),
             WeightsError::ReservedNotZero => write!(f, "reserved header field is not zero"),

@@ -137,7 +137,9 @@ impl<'a> FrameView<'a> {
         let y = y.min(self.height() - 1);
         let start = y * self.stride;
         // In range: checked in `with_stride`.
-        self.data.get(start..start + 3 * self.width()).unwrap_or(&[])
+        self.data
+            .get(start..start + 3 * self.width())
+            .unwrap_or(&[])
     }
 
     /// RGB of pixel `(x, y)`, coordinates clamped into the frame.
@@ -162,7 +164,15 @@ mod tests {
 
     #[test]
     fn bad_geometry_is_rejected() {
-        for (w, h) in [(0, 0), (0, 208), (416, 0), (7, 208), (416, 3), (2000, 10), (416, 209)] {
+        for (w, h) in [
+            (0, 0),
+            (0, 208),
+            (416, 0),
+            (7, 208),
+            (416, 3),
+            (2000, 10),
+            (416, 209),
+        ] {
             assert_eq!(
                 Geometry::new(w, h),
                 Err(Error::BadGeometry {
