@@ -173,7 +173,8 @@ impl fmt::Display for Detection {
     }
 }
 
-/// Every buffer of the pipeline: 163,040 bytes on every target (grey image
+/// Every buffer of the pipeline: 163,040 bytes on x86-64, 163,032 on
+/// thumbv7em where `u128` aligns to 8 (grey image
 /// 86,528; three masks 34,968; labeller 10,264; soil index 16,152; GA
 /// 15,120; see [`Workspace::BYTES`]), within [`WORKSPACE_BUDGET`].
 pub struct Workspace {
