@@ -27,6 +27,14 @@ impl Geometry {
         height: HEIGHT as u16,
     };
 
+    /// The 0×0 size of a buffer nothing has been written to yet. All-zero
+    /// bytes, so a `static` workspace lands in `.bss`, not in a flash copy
+    /// of `.data`; [`Geometry::new`] never returns it.
+    pub(crate) const UNSET: Geometry = Geometry {
+        width: 0,
+        height: 0,
+    };
+
     /// Validates a size against the fixed capacities.
     pub const fn new(width: usize, height: usize) -> Result<Self, Error> {
         let bad = Error::BadGeometry { width, height };

@@ -394,7 +394,13 @@ impl Ga {
             wheel: [0; MAX_POPULATION],
             cache: [EMPTY; CACHE_SLOTS],
             segments: SegmentCache::new(),
-            mutation: Mutation::new(0),
+            // Zeroed rather than `Mutation::new(0)` (whose table is not all
+            // zero): `mask` never reads the table at q16 = 0, and `run`
+            // rebuilds it for the configured rate.
+            mutation: Mutation {
+                q16: 0,
+                survive: [0; MAX_LEN + 1],
+            },
         }
     }
 
@@ -415,7 +421,15 @@ impl Ga {
         mut observer: Option<&mut dyn FnMut(u16, Fitness)>,
     ) -> Result<GaResult, Error> {
         cfg.validate()?;
-        let hi = (index.geometry().width() as i32 - 1) << FRAC_BITS;
+        let g = index.geometry();
+        if g.pixels() == 0 {
+            // An index that was never built: nothing to fit.
+            return Err(Error::BadGeometry {
+                width: g.width(),
+                height: g.height(),
+            });
+        }
+        let hi = (g.width() as i32 - 1) << FRAC_BITS;
         if cfg.min_q6 >= hi {
             return Err(Error::BadConfig("GA parameter minimum is not below W-1 px"));
         }
@@ -1006,8 +1020,14 @@ mod tests {
         let r = run(&cfg, &ix, 1, Some(&far));
         assert_eq!(r.fitness.inter, 0);
         assert!(r.best.x.iter().all(|&v| (7..=39 * ONE_PX).contains(&v)));
-        let r = run(&cfg, &SoilIndex::new(), 1, None);
-        assert_eq!(r.fitness.q16(), 0);
+        let unbuilt = Ga::new().run(&cfg, &SoilIndex::new(), &mut SplitMix64::new(1), None, None);
+        assert!(matches!(
+            unbuilt,
+            Err(Error::BadGeometry {
+                width: 0,
+                height: 0
+            })
+        ));
         let mut full = empty.clone();
         full.fill(true);
         let all_warm = GaConfig {

@@ -354,20 +354,21 @@ const _: () = assert!(MAX_WIDTH <= 1024 && MAX_HEIGHT <= 512);
 
 impl SoilIndex {
     /// An index of an empty 416×208 mask; call [`SoilIndex::build`].
+    /// An unbuilt, all-zero index (0×0 geometry: every IoU is empty until
+    /// [`SoilIndex::build`]); all-zero so a `static` costs no flash.
     pub const fn new() -> Self {
-        let (bands, recip, narrow) = band_params(Geometry::DEFAULT);
         SoilIndex {
-            geometry: Geometry::DEFAULT,
+            geometry: Geometry::UNSET,
             soil_total: 0,
-            bands,
-            recip,
-            narrow,
-            slot0: slots(bands),
+            bands: [(0, 0); 3],
+            recip: 0,
+            narrow: 0,
+            slot0: [0; 3],
             run_start: [0; ROW_SLOTS],
             run_end: [0; ROW_SLOTS],
             run2_start: [0; ROW_SLOTS],
             run2_end: [0; ROW_SLOTS],
-            live: live_slots(bands),
+            live: [0; ROW_SLOTS],
             multi: [0; ROW_FLAG_WORDS],
             any_multi: false,
             two_in_band: [false; 3],
@@ -993,7 +994,7 @@ mod tests {
             }
         }
         assert!(valid > 100_000, "{valid}");
-        assert_eq!(SoilIndex::new().narrow, 23);
+        assert_eq!(band_params(Geometry::DEFAULT).2, 23);
         // A (hypothetical) geometry beyond the capacities finds no K and
         // would take the reference path rather than round wrongly.
         assert_eq!(narrow_shift(1 << 20, 4095, 1365), 0);
@@ -1043,8 +1044,8 @@ mod tests {
             &ix,
             &Octagon::from_px([100, 300, 320, 340, 360, 50, 60, 80]),
         );
-        assert_eq!(f.inter, 0);
-        assert!(f.union > 0);
+        // An unbuilt index has no rows (0×0): nothing intersects, nothing unites.
+        assert_eq!(f, Fitness { inter: 0, union: 0 });
         assert_eq!(f.q16(), 0);
         let empty = Octagon::default();
         assert_eq!(iou(&ix, &empty), Fitness { inter: 0, union: 0 });

@@ -210,12 +210,14 @@ impl Workspace {
     /// Size in bytes, not counting the input frame.
     pub const BYTES: usize = core::mem::size_of::<Workspace>();
 
+    /// All-zero bytes (every part starts unset), so a firmware's `static`
+    /// workspace costs RAM but no flash.
     pub const fn new() -> Self {
         Workspace {
             grey: [0; MAX_PIXELS],
-            plant: Mask::new(crate::Geometry::DEFAULT),
-            tmp: Mask::new(crate::Geometry::DEFAULT),
-            soil: Mask::new(crate::Geometry::DEFAULT),
+            plant: Mask::new(crate::Geometry::UNSET),
+            tmp: Mask::new(crate::Geometry::UNSET),
+            soil: Mask::new(crate::Geometry::UNSET),
             labeler: Labeler::new(),
             index: SoilIndex::new(),
             ga: Ga::new(),
