@@ -9,10 +9,10 @@ out=${OUT:-out}
 mkdir -p "$out"
 
 cargo build --release --locked -p goji-sim --bin goji
-goji=target/release/goji
+goji="${CARGO_TARGET_DIR:-target}/release/goji"
 
 echo "== closed loop: default scenario"
-"$goji" sim --scenario straight --seed 1
+"$goji" sim --scenario straight --seed 1 --length 10
 
 echo; echo "== the paper's split, simulated (1-100 train, 101-120 test)"
 "$goji" dataset "$out/paper-split" --paper-split --seed 1
@@ -21,4 +21,4 @@ echo; echo "== evaluation on the test frames: paper-faithful vs default pipeline
 "$goji" eval "$out/paper-split" --split test --config both
 
 echo; echo "== overlays of the test frames in $out/overlays"
-"$goji" detect "$out"/paper-split/01[01][0-9].png "$out/paper-split/0120.png" --out "$out/overlays"
+"$goji" detect "$out"/paper-split/01{0[1-9],1[0-9],20}.png --out "$out/overlays"
