@@ -350,9 +350,7 @@ impl World {
                             continue;
                         }
                         let t = (-bq - sq).max(0.0);
-                        if (t < b.0 || (t == b.0 && id < b.1))
-                            && !is_gap(origin + dir * t, gap, seed)
-                        {
+                        if nearer(t, id, *b) && !is_gap(origin + dir * t, gap, seed) {
                             *b = (t, id);
                             changed = true;
                         }
@@ -361,7 +359,7 @@ impl World {
                 Some(Part::Twig { .. }) => {
                     for (&(dir, _), b) in rays.iter().zip(best.iter_mut()) {
                         if let Some(t) = self.leaf_hit(id, &Ray::new(origin, dir), b.0)
-                            && (t < b.0 || (t == b.0 && id < b.1))
+                            && nearer(t, id, *b)
                         {
                             *b = (t, id);
                             changed = true;
@@ -376,14 +374,7 @@ impl World {
             None
         };
         let _ = self.render_bvh.find_best(f32::MAX, node_cost, leaf);
-        hits.clear();
-        hits.extend(best.into_inner().into_iter().map(|(t, id)| {
-            if id == u32::MAX {
-                None
-            } else {
-                self.hit_of(id, t)
-            }
-        }));
+        self.collect_hits(best.into_inner(), hits);
     }
 
     /// [`World::trace_tile`] for parallel rays (a block of shadow-map texels): all rays share
@@ -459,7 +450,7 @@ impl World {
                             continue;
                         }
                         let t = (-bq - sq).max(0.0);
-                        if (t < b.0 || (t == b.0 && id < b.1)) && !is_gap(o + dir * t, gap, seed) {
+                        if nearer(t, id, *b) && !is_gap(o + dir * t, gap, seed) {
                             *b = (t, id);
                             changed = true;
                         }
@@ -468,7 +459,7 @@ impl World {
                 Some(Part::Twig { .. }) => {
                     for (&(o, _), b) in rays.iter().zip(best.iter_mut()) {
                         if let Some(t) = self.leaf_hit(id, &Ray::new(o, dir), b.0)
-                            && (t < b.0 || (t == b.0 && id < b.1))
+                            && nearer(t, id, *b)
                         {
                             *b = (t, id);
                             changed = true;
@@ -483,14 +474,7 @@ impl World {
             None
         };
         let _ = self.render_bvh.find_best(f32::MAX, node_cost, leaf);
-        hits.clear();
-        hits.extend(best.into_inner().into_iter().map(|(t, id)| {
-            if id == u32::MAX {
-                None
-            } else {
-                self.hit_of(id, t)
-            }
-        }));
+        self.collect_hits(best.into_inner(), hits);
     }
 
     /// Distance to collider `id` along `ray` if it is a plant part hit before `best` (a leaf
@@ -525,6 +509,19 @@ impl World {
         }
     }
 
+    /// Turns the per-ray (distance, collider) bests of a bundle into hits;
+    /// `u32::MAX` marks a ray that hit nothing.
+    fn collect_hits(&self, best: Vec<(f32, u32)>, hits: &mut Vec<Option<Hit>>) {
+        hits.clear();
+        hits.extend(best.into_iter().map(|(t, id)| {
+            if id == u32::MAX {
+                None
+            } else {
+                self.hit_of(id, t)
+            }
+        }));
+    }
+
     fn hit_of(&self, id: u32, t: f32) -> Option<Hit> {
         match *self.parts.get(id as usize)? {
             Part::Ball { blob, weed, .. } => Some(Hit {
@@ -553,6 +550,14 @@ impl World {
         let (material, index) = untag(data);
         Some(Hit { t, material, index })
     }
+}
+
+/// Whether a hit at `t` on collider `id` beats the best so far `b`: nearer,
+/// or as near on a smaller collider index, so bundles and single rays agree
+/// and the bytes never depend on traversal order.
+#[inline]
+fn nearer(t: f32, id: u32, b: (f32, u32)) -> bool {
+    t < b.0 || (t == b.0 && id < b.1)
 }
 
 #[cfg(test)]
