@@ -24,14 +24,19 @@ fn main() {
     let mut ws = Box::new(goji_core::pipeline::Workspace::new());
     // A Rust array of the canonical lines, so the firmware needs no text
     // parsing (whose str searching would bring panic paths along).
+    let weights = run::weights();
     let mut expected = String::from("[\n");
     for (i, frame) in frames.chunks_mut(scene::FRAME_BYTES).enumerate() {
         scene::render(i, frame);
-        let line = match run::detect(&mut ws, frame, i) {
-            Ok(d) => d.to_string(),
-            Err(e) => format!("error: {e}"),
-        };
-        writeln!(expected, "    {line:?},").expect("write to a String");
+        expected.push_str("    [");
+        for (_, config) in &run::CONFIGS {
+            let line = match run::detect(&mut ws, &weights, config, frame, i) {
+                Ok(d) => d.to_string(),
+                Err(e) => format!("error: {e}"),
+            };
+            write!(expected, "{line:?}, ").expect("write to a String");
+        }
+        expected.push_str("],\n");
     }
     expected.push_str("]\n");
     fs::write(out.join("frames.rgb"), &frames).expect("write frames.rgb");

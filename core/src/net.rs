@@ -120,19 +120,20 @@ pub fn segment(
         .get_mut(..needed)
         .ok_or(Error::BufferTooSmall { needed, got })?;
     let kernel = Kernel::new(weights);
+    let mut rows = RowCache::new();
     match sub {
         Subsample::Full => {
             // `max(1)`: w >= MIN_WIDTH already; this keeps the zero-size
             // panic of `chunks` out of the binary.
             for (y, out) in grey.chunks_exact_mut(w.max(1)).enumerate() {
-                kernel.row(&window(frame, y), w, 1, out);
+                kernel.row(&rows.window(frame, y), 1, out);
             }
         }
         Subsample::Half => {
             let mut samples = [0u8; MAX_WIDTH.div_ceil(2)];
             let samples = samples.get_mut(..w.div_ceil(2)).unwrap_or(&mut []);
             for (y2, pair) in grey.chunks_mut(2 * w.max(1)).enumerate() {
-                kernel.row(&window(frame, 2 * y2), w, 2, samples);
+                kernel.row(&rows.window(frame, 2 * y2), 2, samples);
                 let (top, bottom) = pair.split_at_mut(w.min(pair.len()));
                 for (block, &v) in top.chunks_mut(2).zip(samples.iter()) {
                     block.fill(v);
@@ -146,24 +147,55 @@ pub fn segment(
     Ok(())
 }
 
-/// Lane of a [`Kernel`] input vector that carries the sigmoid index's
-/// rounding offset (a zero lane of the padded layout, so it costs nothing).
-const ROUND_LANE: usize = BIAS_LANE + 1;
+/// Lanes of one frame row in a pixel's input: its 3 pixels' 9 bytes plus
+/// one lane whose weight is zero, so a row is 5 whole `i16` pairs.
+const ROW_LANES: usize = 10;
+/// A converted row: the frame row widened to `i16` with its first and last
+/// pixel repeated on either side (so border pixels need no special case),
+/// plus one lane for the zero-weight lane of the last pixel.
+const ROW_BUF: usize = 3 * (MAX_WIDTH + 2) + 1;
+/// Hidden units that [`Kernel`] evaluates, padded to an even count.
+const UNITS: usize = HIDDEN + 1;
 
-/// Pixels [`Kernel`] evaluates together: 6 was fastest on x86-64 (SSE2),
-/// where 6 input vectors plus a weight row nearly fill the 16 registers.
-const GROUP: usize = 6;
+/// Pixels [`Kernel`] evaluates together per pass over the weights. On the
+/// M7, 2 pixels × 2 units is what fits its 13 registers (4 accumulators,
+/// 2 weight and 2 input words, pointers); x86-64's 16 SSE registers take 4.
+const GROUP: usize = if cfg!(target_arch = "arm") { 2 } else { 4 };
+
+/// One hidden unit as [`Kernel`] evaluates it.
+#[derive(Clone, Copy)]
+struct Unit {
+    /// Weights per frame row `dy`: lane `3·dx + c`, lane 9 zero.
+    w: [[i16; ROW_LANES]; 3],
+    /// `255·b1 + 2^(drop-1)`: the bias and the index rounding, added once.
+    c: i32,
+    w2: i16,
+}
+
+const ZERO_UNIT: Unit = Unit {
+    w: [[0; ROW_LANES]; 3],
+    c: 0,
+    w2: 0,
+};
 
 /// The net prepared for a frame. Same integers as [`eval`] (the reference),
-/// arranged for speed: inputs stay bytes (`u8×i16→i32` dot products over 32
-/// lanes, which LLVM turns into `pmaddwd` on x86; an M7 would unpack them
-/// with `UXTB16` for `SMLAD`), and the index rounding `+2^(drop-1)` rides in
-/// [`ROUND_LANE`] as `2^k · 2^(drop-1-k)`, exactly.
+/// rearranged for speed; integer sums do not depend on their order, so the
+/// bits are the same (tested per pixel):
+///
+/// - inputs are `i16` lanes read straight from [`RowCache`] rows (no
+///   per-pixel gather), and each unit's dot product is 15 pairs
+///   `a0·b0 + a1·b1` of adjacent `i16` lanes: the shape that LLVM's ARM
+///   backend fuses into one `SMLAD` (two 16-bit MACs) per pair, and x86
+///   into `pmaddwd`;
+/// - the bias and the rounding of the sigmoid index start the accumulator;
+/// - units with a zero output weight are dropped, and units whose input
+///   weights are all zero (a constant activation) are folded into the
+///   output bias.
 struct Kernel {
-    w1: [[i16; LANES]; HIDDEN],
-    w2: [i16; HIDDEN],
-    /// Input byte for [`ROUND_LANE`].
-    round_input: u8,
+    units: [Unit; UNITS],
+    /// Active units (even; a zero unit pads an odd count).
+    n: usize,
+    /// `b2·2^15` plus the constant units' `w2·h`.
     b2: i64,
     drop: u32,
     shift2: u8,
@@ -172,106 +204,175 @@ struct Kernel {
 impl Kernel {
     fn new(weights: &Weights) -> Kernel {
         let drop = u32::from(weights.shift1).saturating_sub(SIG_STEP_BITS);
-        // 2^(drop-1) = 2^k · 2^(drop-1-k), k <= 7 (u8 input), drop-1-k <= 14
-        // (i16 weight): fine for drop <= 22, and shift1 <= 20 gives drop <= 19.
-        let (round_input, round_weight) = match drop.checked_sub(1) {
-            None => (0u8, 0i16),
-            Some(e) => {
-                let k = e.min(7);
-                (1u8 << k, 1i16 << (e - k).min(14))
+        let half = (1i32 << drop) >> 1;
+        let mut units = [ZERO_UNIT; UNITS];
+        let mut n = 0;
+        let mut b2 = i64::from(weights.b2) << 15;
+        for (row, &w2) in weights.w1.iter().zip(&weights.w2) {
+            let (inputs, rest) = row.split_at(INPUTS.min(row.len()));
+            let bias = rest.first().copied().unwrap_or(0);
+            // |255·b1| < 2^23: no overflow.
+            let c = 255 * i32::from(bias) + half;
+            if w2 == 0 {
+                continue;
             }
-        };
-        let mut w1 = weights.w1;
-        for row in &mut w1 {
-            if let Some(r) = row.get_mut(ROUND_LANE) {
-                *r = round_weight;
+            if inputs.iter().all(|&v| v == 0) {
+                b2 += i64::from(w2) * i64::from(sigmoid(c >> drop));
+                continue;
             }
+            let Some(u) = units.get_mut(n) else { break };
+            for (dst, src) in u.w.iter_mut().zip(inputs.chunks_exact(9)) {
+                for (d, &s) in dst.iter_mut().zip(src) {
+                    *d = s;
+                }
+            }
+            u.c = c;
+            u.w2 = w2;
+            n += 1;
         }
         Kernel {
-            w1,
-            w2: weights.w2,
-            round_input,
-            b2: i64::from(weights.b2) << 15,
+            units,
+            n: n + n % 2,
+            b2,
             drop,
             shift2: weights.shift2,
         }
     }
 
-    /// An input vector with the constant lanes set.
-    fn inputs(&self) -> [u8; LANES] {
-        let mut x = [0u8; LANES];
-        if let Some(b) = x.get_mut(BIAS_LANE) {
-            *b = 255;
-        }
-        if let Some(r) = x.get_mut(ROUND_LANE) {
-            *r = self.round_input;
-        }
-        x
-    }
-
     /// Grey values of one row at columns `0, step, 2·step, …` into `out`
-    /// (`out.len()` samples), from the 3-row window of a `w`-pixel row.
-    fn row(&self, rows: &[&[u8]; 3], w: usize, step: usize, out: &mut [u8]) {
-        let mut x = [self.inputs(); GROUP];
+    /// (`out.len()` samples), from a 3-row window of converted rows.
+    fn row(&self, rows: &[&[i16; ROW_BUF]; 3], step: usize, out: &mut [u8]) {
         let n = out.len();
+        let inputs = |x: usize| rows.map(|r| lanes(r, 3 * x));
         let mut groups = out.chunks_exact_mut(GROUP);
         for (i, o) in groups.by_ref().enumerate() {
-            for (p, xp) in x.iter_mut().enumerate() {
-                gather(rows, step * (GROUP * i + p), w, xp);
-            }
-            o.copy_from_slice(&self.pixels(&x));
+            let xs = core::array::from_fn(|p| inputs(step * (GROUP * i + p)));
+            o.copy_from_slice(&self.pixels(&xs));
         }
         let rest = groups.into_remainder();
         if rest.is_empty() {
             return;
         }
         let first = n - rest.len();
-        for (p, xp) in x.iter_mut().enumerate() {
-            // Lanes past the row's end repeat its last sample.
-            gather(rows, step * (first + p).min(n.saturating_sub(1)), w, xp);
-        }
-        let g = self.pixels(&x);
+        // Lanes past the row's end repeat its last sample.
+        let xs = core::array::from_fn(|p| inputs(step * (first + p).min(n.saturating_sub(1))));
+        let g = self.pixels(&xs);
         for (o, &v) in rest.iter_mut().zip(&g) {
             *o = v;
         }
     }
 
-    /// `GROUP` pixels at once: each weight row is loaded once for all, and
-    /// their dependency chains interleave. Not inlined: inlined into `row`,
-    /// LLVM scalarises the input arrays and loses the vector dot products.
+    /// `GROUP` pixels at once, two units at a time: each weight pair is
+    /// loaded once for all pixels, each input pair once for both units.
     #[inline(never)]
-    fn pixels(&self, xs: &[[u8; LANES]; GROUP]) -> [u8; GROUP] {
+    fn pixels(&self, xs: &[[&[i16; ROW_LANES]; 3]; GROUP]) -> [u8; GROUP] {
         let mut acc = [self.b2; GROUP];
-        for (row, &w2) in self.w1.iter().zip(&self.w2) {
-            let w2 = i64::from(w2);
-            for (a, x) in acc.iter_mut().zip(xs) {
-                *a += w2 * i64::from(self.hidden(row, x));
+        let active = self.units.get(..self.n).unwrap_or(&[]);
+        for [ua, ub] in active.as_chunks::<2>().0 {
+            let mut sa = [ua.c; GROUP];
+            let mut sb = [ub.c; GROUP];
+            for (dy, (wa, wb)) in ua.w.iter().zip(&ub.w).enumerate() {
+                let (wa, wb) = (wa.as_chunks::<2>().0, wb.as_chunks::<2>().0);
+                for (p, x) in xs.iter().enumerate() {
+                    let Some(x) = x.get(dy) else { continue };
+                    let x = x.as_chunks::<2>().0;
+                    let (Some(a), Some(b)) = (sa.get_mut(p), sb.get_mut(p)) else {
+                        continue;
+                    };
+                    *a = a.wrapping_add(dot_pairs(wa, x));
+                    *b = b.wrapping_add(dot_pairs(wb, x));
+                }
+            }
+            for (a, (&s_a, &s_b)) in acc.iter_mut().zip(sa.iter().zip(&sb)) {
+                *a += i64::from(ua.w2) * i64::from(sigmoid(s_a >> self.drop))
+                    + i64::from(ub.w2) * i64::from(sigmoid(s_b >> self.drop));
             }
         }
         acc.map(|a| grey_fast(a, self.shift2))
     }
+}
 
-    /// One hidden unit's Q15 activation.
-    #[inline(always)]
-    fn hidden(&self, row: &[i16; LANES], x: &[u8; LANES]) -> i16 {
-        // |sum| < 2^28 + 2^21: no overflow.
-        let a = row
-            .iter()
-            .zip(x)
-            .map(|(&w, &b)| i32::from(w) * i32::from(b))
-            .fold(0i32, i32::wrapping_add);
-        let i = (a >> self.drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
-        SIGMOID_Q15.get(i as usize).copied().unwrap_or(0)
+/// `Σ a0·b0 + a1·b1` over lane pairs, each pair summed before it joins the
+/// accumulator: the pattern ARM's parallel-DSP pass turns into `SMLAD`.
+/// Cannot overflow: inputs are bytes, so |sum| < 10·32768·255 < 2^27.
+#[inline(always)]
+fn dot_pairs(w: &[[i16; 2]], x: &[[i16; 2]]) -> i32 {
+    w.iter().zip(x).fold(0i32, |acc, (&[w0, w1], &[x0, x1])| {
+        let p0 = i32::from(w0).wrapping_mul(i32::from(x0));
+        let p1 = i32::from(w1).wrapping_mul(i32::from(x1));
+        acc.wrapping_add(p0.wrapping_add(p1))
+    })
+}
+
+/// The `ROW_LANES` lanes of a converted row from lane `start` (a zero
+/// vector if out of range, which `RowCache` sizes rule out).
+#[inline(always)]
+fn lanes(row: &[i16; ROW_BUF], start: usize) -> &[i16; ROW_LANES] {
+    const ZERO: [i16; ROW_LANES] = [0; ROW_LANES];
+    row.get(start..)
+        .and_then(|s| s.first_chunk::<ROW_LANES>())
+        .unwrap_or(&ZERO)
+}
+
+/// Q15 sigmoid of a table index in steps of `1/(255·2^SIG_STEP_BITS)`.
+#[inline(always)]
+fn sigmoid(i: i32) -> i16 {
+    let i = i.clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
+    SIGMOID_Q15.get(i as usize).copied().unwrap_or(0)
+}
+
+/// The last three frame rows widened to `i16` (see [`ROW_BUF`]), each
+/// converted once however many windows use it: slot `y % 3` holds row `y`.
+struct RowCache {
+    rows: [[i16; ROW_BUF]; 3],
+    held: [usize; 3],
+}
+
+impl RowCache {
+    fn new() -> RowCache {
+        RowCache {
+            rows: [[0; ROW_BUF]; 3],
+            held: [usize::MAX; 3],
+        }
+    }
+
+    /// Rows `y-1, y, y+1` with the frame's top and bottom rows replicated.
+    fn window(&mut self, frame: &FrameView, y: usize) -> [&[i16; ROW_BUF]; 3] {
+        let last = frame.height().saturating_sub(1);
+        let ys = [
+            y.saturating_sub(1),
+            y.min(last),
+            y.saturating_add(1).min(last),
+        ];
+        for &r in &ys {
+            let slot = r % 3;
+            if let (Some(buf), Some(held)) = (self.rows.get_mut(slot), self.held.get_mut(slot))
+                && *held != r
+            {
+                convert(frame.row(r), buf);
+                *held = r;
+            }
+        }
+        let [a, b, c] = &self.rows;
+        let pick = |r: usize| match r % 3 {
+            0 => a,
+            1 => b,
+            _ => c,
+        };
+        ys.map(pick)
     }
 }
 
-/// Rows `y-1, y, y+1` with the frame's top and bottom rows replicated.
-fn window<'a>(frame: &FrameView<'a>, y: usize) -> [&'a [u8]; 3] {
-    [
-        frame.row(y.saturating_sub(1)),
-        frame.row(y),
-        frame.row(y.saturating_add(1)),
-    ]
+/// Widens an RGB row into `buf`: first pixel, the row, last pixel. The
+/// lanes after it keep what they held (zero or bytes of an earlier row):
+/// only the zero-weight lane reads them.
+fn convert(row: &[u8], buf: &mut [i16; ROW_BUF]) {
+    let edge_l = row.get(..3).unwrap_or(&[]);
+    let edge_r = row.get(row.len().saturating_sub(3)..).unwrap_or(&[]);
+    let src = edge_l.iter().chain(row).chain(edge_r);
+    for (d, &s) in buf.iter_mut().zip(src) {
+        *d = i16::from(s);
+    }
 }
 
 /// A padded input vector: zeros, and the constant 1.0 (255) the bias needs.
@@ -281,30 +382,6 @@ fn input_vector() -> [i16; LANES] {
         *b = 255;
     }
     x
-}
-
-/// Fills lanes 0..27 of `x` with pixel `px`'s neighbourhood from a 3-row
-/// window of a frame `w` pixels wide (same order as [`neighbourhood`]).
-#[inline(always)]
-fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [u8; LANES]) {
-    if px >= 1 && px + 1 < w {
-        // Interior: each row's three pixels are 9 contiguous bytes.
-        let start = 3 * (px - 1);
-        for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
-            if let Some(src) = row.get(start..start + 9) {
-                lanes.copy_from_slice(src);
-            }
-        }
-    } else {
-        let cols = [px.saturating_sub(1), px, (px + 1).min(w.saturating_sub(1))];
-        for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
-            for (pix, &c) in lanes.chunks_exact_mut(3).zip(&cols) {
-                if let Some(src) = row.get(3 * c..3 * c + 3) {
-                    pix.copy_from_slice(src);
-                }
-            }
-        }
-    }
 }
 
 /// The reference arithmetic on one padded input vector ([`classify`]'s

@@ -1,25 +1,46 @@
 //! The one detector call for the example frames, shared word for word by the
 //! firmware, its `build.rs` (the host's expected results) and the host-side
-//! bit-exact test: same weights, configuration, seed and (no) warm start, so
+//! bit-exact test: same weights, configurations, seed and (no) warm start, so
 //! the platform is the only thing that differs.
 //!
 //! Expects a sibling module `scene` at the crate root.
 
+use goji_core::net::Subsample;
 use goji_core::pipeline::{Detection, DetectorConfig, Workspace};
 use goji_core::rng::SplitMix64;
-use goji_core::weights::Weights;
+use goji_core::weights::{self, Weights};
 use goji_core::{Error, FrameView};
 
-/// The hand-set colour-rule net: trained default weights do not exist yet.
-pub static WEIGHTS: Weights = Weights::colour_rule();
+/// The trained default weights compiled into goji-core (parsed once, at
+/// start-up: parsing checks the blob's CRC).
+pub fn weights() -> Weights {
+    weights::builtin()
+}
 
-/// The project's default pipeline.
-pub const CONFIG: DetectorConfig = DetectorConfig::DEFAULT;
+/// The configurations every frame runs with: the project's default
+/// pipeline, and the same with the stride-2 net (a quarter of the net's
+/// work; each sample fills its 2×2 block).
+pub const CONFIGS: [(&str, DetectorConfig); 2] = [
+    ("full", DetectorConfig::DEFAULT),
+    (
+        "half",
+        DetectorConfig {
+            subsample: Subsample::Half,
+            ..DetectorConfig::DEFAULT
+        },
+    ),
+];
 
 /// Runs the detector on the tightly packed 416×208 RGB frame `rgb`, which is
 /// example frame `index` (the index picks the GA seed).
-pub fn detect(ws: &mut Workspace, rgb: &[u8], index: usize) -> Result<Detection, Error> {
+pub fn detect(
+    ws: &mut Workspace,
+    weights: &Weights,
+    config: &DetectorConfig,
+    rgb: &[u8],
+    index: usize,
+) -> Result<Detection, Error> {
     let frame = FrameView::new(rgb, crate::scene::WIDTH, crate::scene::HEIGHT)?;
     let mut rng = SplitMix64::new(crate::scene::seed(index));
-    ws.detect(&WEIGHTS, &frame, &CONFIG, &mut rng, None)
+    ws.detect(weights, &frame, config, &mut rng, None)
 }

@@ -37,8 +37,10 @@ use scene::{COUNT, FRAME_BYTES};
 #[unsafe(link_section = ".goji_frames")]
 static FRAMES: [u8; FRAME_BYTES * COUNT] = *include_bytes!(concat!(env!("OUT_DIR"), "/frames.rgb"));
 
-/// The host's canonical detection line for each frame, from `build.rs`.
-static EXPECTED: [&str; COUNT] = include!(concat!(env!("OUT_DIR"), "/expected.rs"));
+/// The host's canonical detection line for each frame and configuration
+/// (`run::CONFIGS`), from `build.rs`.
+static EXPECTED: [[&str; run::CONFIGS.len()]; COUNT] =
+    include!(concat!(env!("OUT_DIR"), "/expected.rs"));
 
 /// The camera frame buffer: RAM, written once per frame as DMA would.
 static mut FRAME_BUF: [u8; FRAME_BYTES] = [0; FRAME_BYTES];
@@ -85,47 +87,47 @@ fn run() -> bool {
     writeln!(out, "workspace bytes: {}", Workspace::BYTES).ok();
     writeln!(out, "frame buffer bytes: {FRAME_BYTES}").ok();
 
+    let weights = run::weights();
+
     #[cfg(feature = "stages")]
     if let Some(first) = FRAMES.get(..FRAME_BYTES) {
-        stages::profile(&mut out, &counter, ws, first);
-        stages::kernels(&mut out, &counter, first);
+        stages::profile(&mut out, &counter, ws, &weights, first);
         for (i, rgb) in FRAMES.chunks_exact(FRAME_BYTES).enumerate() {
-            stages::split(&mut out, &counter, ws, rgb, i);
+            stages::split(&mut out, &counter, ws, &weights, rgb, i);
         }
     }
 
-    let mut expected = EXPECTED.iter();
     let mut matched = 0usize;
     let mut line: heapless::String<512> = heapless::String::new();
-    for (i, src) in FRAMES.chunks_exact(FRAME_BYTES).enumerate() {
+    for (i, (src, expected)) in FRAMES.chunks_exact(FRAME_BYTES).zip(&EXPECTED).enumerate() {
         let Ok(src) = <&[u8; FRAME_BYTES]>::try_from(src) else {
             return false;
         };
-        // What a camera DMA would do; not part of the measured time.
-        *frame_buf = *src;
-        let t0 = counter.ticks();
-        let result = run::detect(ws, &frame_buf[..], i);
-        let t1 = counter.ticks();
-        line.clear();
-        // A line longer than the buffer is cut short and then mismatches.
-        let _ = match result {
-            Ok(d) => write!(line, "{d}"),
-            Err(e) => write!(line, "error: {e}"),
-        };
-        writeln!(out, "frame {i}: {line}").ok();
-        match expected.next() {
-            Some(&host) if host == line.as_str() => matched += 1,
-            host => {
-                let host = host.copied().unwrap_or("<none>");
-                writeln!(out, "frame {i} MISMATCH; host: {host}").ok();
+        for ((name, config), &host) in run::CONFIGS.iter().zip(expected) {
+            // What a camera DMA would do; not part of the measured time.
+            *frame_buf = *src;
+            let t0 = counter.ticks();
+            let result = run::detect(ws, &weights, config, &frame_buf[..], i);
+            let t1 = counter.ticks();
+            line.clear();
+            // A line longer than the buffer is cut short and then mismatches.
+            let _ = match result {
+                Ok(d) => write!(line, "{d}"),
+                Err(e) => write!(line, "error: {e}"),
+            };
+            writeln!(out, "frame {i} {name}: {line}").ok();
+            if host == line.as_str() {
+                matched += 1;
+            } else {
+                writeln!(out, "frame {i} {name} MISMATCH; host: {host}").ok();
             }
+            writeln!(
+                out,
+                "frame {i} {name} insns: {}",
+                board::Counter::insns_between(t0, t1)
+            )
+            .ok();
         }
-        writeln!(
-            out,
-            "frame {i} insns: {}",
-            board::Counter::insns_between(t0, t1)
-        )
-        .ok();
     }
     writeln!(
         out,
@@ -134,8 +136,9 @@ fn run() -> bool {
         board::stack_size()
     )
     .ok();
-    writeln!(out, "result: {matched}/{COUNT} frames match the host").ok();
-    matched == COUNT
+    let runs = COUNT * run::CONFIGS.len();
+    writeln!(out, "result: {matched}/{runs} runs match the host").ok();
+    matched == runs
 }
 
 #[cfg(not(feature = "panic-never"))]

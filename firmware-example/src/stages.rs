@@ -7,6 +7,7 @@ use core::fmt::Write;
 use goji_core::net::{self, Subsample};
 use goji_core::pipeline::{DetectorConfig, Workspace};
 use goji_core::rng::SplitMix64;
+use goji_core::weights::Weights;
 use goji_core::{FrameView, MAX_PIXELS, Mask, morph, otsu};
 
 use crate::board::{self, Counter};
@@ -16,7 +17,14 @@ use crate::{run, scene};
 static mut GREY: [u8; MAX_PIXELS] = [0; MAX_PIXELS];
 
 /// Prints one `stage NAME insns: N` line per stage for frame 0 (`rgb`).
-pub fn profile(out: &mut impl Write, counter: &Counter, ws: &mut Workspace, rgb: &[u8]) {
+pub fn profile(
+    out: &mut impl Write,
+    counter: &Counter,
+    ws: &mut Workspace,
+    weights: &Weights,
+    rgb: &[u8],
+) {
+    let config = &run::CONFIGS[0].1;
     let Ok(frame) = FrameView::new(rgb, scene::WIDTH, scene::HEIGHT) else {
         writeln!(out, "stage profiling: bad frame").ok();
         return;
@@ -33,7 +41,6 @@ pub fn profile(out: &mut impl Write, counter: &Counter, ws: &mut Workspace, rgb:
         board::repaint_stack();
     };
     board::repaint_stack();
-    let weights = &run::WEIGHTS;
     // Subtract this from the stage figures: it is `profile`'s own frame
     // (three masks and the closures), scrubbed before any stage runs.
     report("(baseline)", counter.ticks(), true);
@@ -57,28 +64,30 @@ pub fn profile(out: &mut impl Write, counter: &Counter, ws: &mut Workspace, rgb:
     let mut tmp = Mask::new(geometry);
     let mut closed = Mask::new(geometry);
     let t = counter.ticks();
-    let ok = morph::close(&plant, run::CONFIG.closing_radius, &mut tmp, &mut closed).is_ok();
+    let ok = morph::close(&plant, config.closing_radius, &mut tmp, &mut closed).is_ok();
     report("close", t, ok);
 
     let t = counter.ticks();
-    let stats = ws.segment_and_denoise(weights, &frame, &run::CONFIG);
+    let stats = ws.segment_and_denoise(weights, &frame, config);
     report("net+otsu+denoise (full)", t, stats.is_ok());
 
     if let Ok(stats) = stats {
         let mut rng = SplitMix64::new(scene::seed(0));
         let t = counter.ticks();
-        let ok = ws.fit(&run::CONFIG, stats, &mut rng, None, None).is_ok();
+        let ok = ws.fit(config, stats, &mut rng, None, None).is_ok();
         report("soil index+GA+line", t, ok);
     }
 
     let half = DetectorConfig {
         subsample: Subsample::Half,
-        ..run::CONFIG
+        ..*config
     };
     let mut rng = SplitMix64::new(scene::seed(0));
     let t = counter.ticks();
     let ok = ws.detect(weights, &frame, &half, &mut rng, None).is_ok();
     report("detect (half-resolution net)", t, ok);
+
+    kernels(out, counter, weights, rgb);
 }
 
 /// Layer 1 of the net (the 27 hidden dot products, 27 inputs + bias each,
@@ -94,11 +103,11 @@ pub fn profile(out: &mut impl Write, counter: &Counter, ws: &mut Workspace, rgb:
 ///
 /// Both are checked against a plain scalar dot product on every pixel's
 /// first hidden unit.
-pub fn kernels(out: &mut impl Write, counter: &Counter, rgb: &[u8]) {
+fn kernels(out: &mut impl Write, counter: &Counter, weights: &Weights, rgb: &[u8]) {
     const PAIRS: usize = 14;
     const UNITS: usize = 27;
     // Weights from the blob: w1 [27][27] at byte 16, b1 [27] at 1474.
-    let blob = run::WEIGHTS.to_blob();
+    let blob = weights.to_blob();
     let le = |at: usize| -> i16 {
         match blob.get(at..at + 2) {
             Some(&[a, b]) => i16::from_le_bytes([a, b]),
@@ -275,14 +284,16 @@ pub fn split(
     out: &mut impl Write,
     counter: &Counter,
     ws: &mut Workspace,
+    weights: &Weights,
     rgb: &[u8],
     index: usize,
 ) {
+    let config = &run::CONFIGS[0].1;
     let Ok(frame) = FrameView::new(rgb, scene::WIDTH, scene::HEIGHT) else {
         return;
     };
     let t = counter.ticks();
-    let stats = ws.segment_and_denoise(&run::WEIGHTS, &frame, &run::CONFIG);
+    let stats = ws.segment_and_denoise(weights, &frame, config);
     let seg = Counter::insns_between(t, counter.ticks());
     let Ok(stats) = stats else {
         writeln!(out, "stage split frame {index}: segment error").ok();
@@ -290,7 +301,7 @@ pub fn split(
     };
     let mut rng = SplitMix64::new(scene::seed(index));
     let t = counter.ticks();
-    let fit = ws.fit(&run::CONFIG, stats, &mut rng, None, None);
+    let fit = ws.fit(config, stats, &mut rng, None, None);
     let fit_insns = Counter::insns_between(t, counter.ticks());
     let gens = fit.map(|d| d.generations).unwrap_or(0);
     writeln!(

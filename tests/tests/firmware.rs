@@ -85,19 +85,24 @@ fn run_firmware() -> (bool, String) {
     (status.success(), out)
 }
 
-/// The host's canonical line for every frame.
-fn host_lines() -> Vec<String> {
+/// The host's canonical line for every frame and configuration, keyed as
+/// the firmware prints them: `(frame, config name, line)`.
+fn host_lines() -> Vec<(usize, String, String)> {
     let mut ws = Box::new(goji_core::pipeline::Workspace::new());
+    let weights = run::weights();
     let mut rgb = vec![0u8; scene::FRAME_BYTES];
-    (0..scene::COUNT)
-        .map(|i| {
-            scene::render(i, &mut rgb);
-            match run::detect(&mut ws, &rgb, i) {
+    let mut lines = Vec::new();
+    for i in 0..scene::COUNT {
+        scene::render(i, &mut rgb);
+        for (name, config) in &run::CONFIGS {
+            let line = match run::detect(&mut ws, &weights, config, &rgb, i) {
                 Ok(d) => d.to_string(),
                 Err(e) => format!("error: {e}"),
-            }
-        })
-        .collect()
+            };
+            lines.push((i, (*name).to_owned(), line));
+        }
+    }
+    lines
 }
 
 #[test]
@@ -114,32 +119,38 @@ fn firmware_detections_match_the_host_bit_for_bit() {
 
     let host = host_lines();
     let (ok, out) = run_firmware();
-    let board: Vec<(usize, String)> = out
+    let board: Vec<(usize, String, String)> = out
         .lines()
         .filter_map(|l| {
             let rest = l.strip_prefix("frame ")?;
-            let (idx, text) = rest.split_once(": ")?;
-            Some((idx.parse().ok()?, text.to_owned()))
+            let (key, text) = rest.split_once(": ")?;
+            let (idx, name) = key.split_once(' ')?;
+            Some((idx.parse().ok()?, name.to_owned(), text.to_owned()))
         })
+        .filter(|(_, name, _)| run::CONFIGS.iter().any(|(n, _)| n == name))
         .collect();
 
     assert_eq!(
         board.len(),
-        scene::COUNT,
-        "expected one detection line per frame from the firmware; output:\n{out}"
+        host.len(),
+        "expected one detection line per frame and configuration from the firmware; output:\n{out}"
     );
-    for (i, (idx, text)) in board.iter().enumerate() {
-        assert_eq!(*idx, i, "frames out of order; output:\n{out}");
+    for (b, h) in board.iter().zip(&host) {
         assert_eq!(
-            text, &host[i],
-            "frame {i}: firmware and host differ\n board: {text}\n host:  {}",
-            host[i]
+            (b.0, &b.1),
+            (h.0, &h.1),
+            "runs out of order; output:\n{out}"
+        );
+        assert_eq!(
+            b.2, h.2,
+            "frame {} ({}): firmware and host differ\n board: {}\n host:  {}",
+            h.0, h.1, b.2, h.2
         );
     }
     assert!(ok, "the firmware exited with failure; output:\n{out}");
     assert!(
         out.lines()
-            .any(|l| l == format!("result: {0}/{0} frames match the host", scene::COUNT)),
+            .any(|l| l == format!("result: {0}/{0} runs match the host", host.len())),
         "the firmware did not confirm its own comparison; output:\n{out}"
     );
 }
