@@ -113,27 +113,58 @@ pub fn segment(
     sub: Subsample,
     grey: &mut [u8],
 ) -> Result<(), Error> {
-    let w = frame.width();
     let needed = frame.geometry().pixels();
     let got = grey.len();
     let grey = grey
         .get_mut(..needed)
         .ok_or(Error::BufferTooSmall { needed, got })?;
     let kernel = Kernel::new(weights);
+    // The kernel each target runs; the others are tested on every host.
+    #[cfg(target_arch = "arm")]
+    let mut rows = packed::PackedRows::new(&kernel);
+    #[cfg(not(target_arch = "arm"))]
     let mut rows = RowCache::new();
+    run_rows(&kernel, &mut rows, frame, sub, grey);
+    Ok(())
+}
+
+/// How a kernel computes one output row: [`RowCache`] with `i16` lanes (x86
+/// and other hosts), [`PackedRows`] with packed `u32` words
+/// ([`packed::PackedRows`], the M7).
+trait RowPath {
+    /// Grey values of row `y` at columns `0, step, 2·step, …` into `out`.
+    fn row(&mut self, kernel: &Kernel, frame: &FrameView, y: usize, step: usize, out: &mut [u8]);
+}
+
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
+impl RowPath for RowCache {
+    fn row(&mut self, kernel: &Kernel, frame: &FrameView, y: usize, step: usize, out: &mut [u8]) {
+        kernel.row(&self.window(frame, y), step, out);
+    }
+}
+
+/// The sampling of [`segment`] (`grey` already cut to the frame's pixels).
+fn run_rows(
+    kernel: &Kernel,
+    rows: &mut impl RowPath,
+    frame: &FrameView,
+    sub: Subsample,
+    grey: &mut [u8],
+) {
+    let w = frame.width();
     match sub {
         Subsample::Full => {
             // `max(1)`: w >= MIN_WIDTH already; this keeps the zero-size
             // panic of `chunks` out of the binary.
             for (y, out) in grey.chunks_exact_mut(w.max(1)).enumerate() {
-                kernel.row(&rows.window(frame, y), 1, out);
+                rows.row(kernel, frame, y, 1, out);
             }
         }
         Subsample::Half => {
             let mut samples = [0u8; MAX_WIDTH.div_ceil(2)];
             let samples = samples.get_mut(..w.div_ceil(2)).unwrap_or(&mut []);
             for (y2, pair) in grey.chunks_mut(2 * w.max(1)).enumerate() {
-                kernel.row(&rows.window(frame, 2 * y2), 2, samples);
+                rows.row(kernel, frame, 2 * y2, 2, samples);
                 let (top, bottom) = pair.split_at_mut(w.min(pair.len()));
                 for (block, &v) in top.chunks_mut(2).zip(samples.iter()) {
                     block.fill(v);
@@ -144,7 +175,6 @@ pub fn segment(
             }
         }
     }
-    Ok(())
 }
 
 /// Lanes of one frame row in a pixel's input: its 3 pixels' 9 bytes plus
@@ -241,6 +271,7 @@ impl Kernel {
 
     /// Grey values of one row at columns `0, step, 2·step, …` into `out`
     /// (`out.len()` samples), from a 3-row window of converted rows.
+    #[cfg_attr(target_arch = "arm", allow(dead_code))]
     fn row(&self, rows: &[&[i16; ROW_BUF]; 3], step: usize, out: &mut [u8]) {
         let n = out.len();
         let inputs = |x: usize| rows.map(|r| lanes(r, 3 * x));
@@ -264,6 +295,7 @@ impl Kernel {
 
     /// `GROUP` pixels at once, two units at a time: each weight pair is
     /// loaded once for all pixels, each input pair once for both units.
+    #[cfg_attr(target_arch = "arm", allow(dead_code))]
     #[inline(never)]
     fn pixels(&self, xs: &[[&[i16; ROW_LANES]; 3]; GROUP]) -> [u8; GROUP] {
         let mut acc = [self.b2; GROUP];
@@ -296,6 +328,7 @@ impl Kernel {
 /// accumulator: the pattern ARM's parallel-DSP pass turns into `SMLAD`.
 /// Cannot overflow: inputs are bytes, so |sum| < 10·32768·255 < 2^27.
 #[inline(always)]
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
 fn dot_pairs(w: &[[i16; 2]], x: &[[i16; 2]]) -> i32 {
     w.iter().zip(x).fold(0i32, |acc, (&[w0, w1], &[x0, x1])| {
         let p0 = i32::from(w0).wrapping_mul(i32::from(x0));
@@ -307,6 +340,7 @@ fn dot_pairs(w: &[[i16; 2]], x: &[[i16; 2]]) -> i32 {
 /// The `ROW_LANES` lanes of a converted row from lane `start` (a zero
 /// vector if out of range, which `RowCache` sizes rule out).
 #[inline(always)]
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
 fn lanes(row: &[i16; ROW_BUF], start: usize) -> &[i16; ROW_LANES] {
     const ZERO: [i16; ROW_LANES] = [0; ROW_LANES];
     row.get(start..)
@@ -323,11 +357,13 @@ fn sigmoid(i: i32) -> i16 {
 
 /// The last three frame rows widened to `i16` (see [`ROW_BUF`]), each
 /// converted once however many windows use it: slot `y % 3` holds row `y`.
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
 struct RowCache {
     rows: [[i16; ROW_BUF]; 3],
     held: [usize; 3],
 }
 
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
 impl RowCache {
     fn new() -> RowCache {
         RowCache {
@@ -363,9 +399,192 @@ impl RowCache {
     }
 }
 
+/// The M7's kernel path; compiled (and tested) on every target.
+#[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+mod packed {
+    use super::*;
+
+    /// Pixels per pass over the weights (2 units each).
+    const PGROUP: usize = 2;
+
+    /// `u32` words per parity of a [`PackedRows`] row.
+    const ROW_WORDS: usize = ROW_BUF.div_ceil(2) + 1;
+    /// Words of one frame row in a pixel's input (its 10 lanes).
+    const ROW_PAIRS: usize = ROW_LANES / 2;
+
+    /// The M7's path: the same integers as [`RowCache`] + [`Kernel::pixels`],
+    /// with inputs and weights stored as two `i16` lanes per `u32` word, so
+    /// each word is one load and its halves feed `SMLABB`/`SMLATT` directly
+    /// (LLVM's ARM patterns for `lo·lo` and `hi·hi` of packed halves; from
+    /// `i16` arrays it loads every lane alone with `LDRSH`). A pixel's lanes
+    /// start at an odd lane for odd `x`, so each row is kept at both parities:
+    /// word `j` of parity `s` holds lanes `2j+s` and `2j+s+1`.
+    pub(super) struct PackedRows {
+        /// `[slot][parity][word]`, slot `y % 3` holding row `y` as in [`RowCache`].
+        rows: [[[u32; ROW_WORDS]; 2]; 3],
+        held: [usize; 3],
+        /// `[unit][dy][pair]`: [`Unit::w`] packed.
+        w: [[[u32; ROW_PAIRS]; 3]; UNITS],
+    }
+
+    impl PackedRows {
+        pub(super) fn new(kernel: &Kernel) -> PackedRows {
+            let mut w = [[[0u32; ROW_PAIRS]; 3]; UNITS];
+            for (dst, unit) in w.iter_mut().zip(&kernel.units) {
+                for (d, src) in dst.iter_mut().zip(&unit.w) {
+                    for (word, &[lo, hi]) in d.iter_mut().zip(src.as_chunks::<2>().0) {
+                        *word = pack(lo, hi);
+                    }
+                }
+            }
+            PackedRows {
+                rows: [[[0; ROW_WORDS]; 2]; 3],
+                held: [usize::MAX; 3],
+                w,
+            }
+        }
+
+        /// Converts rows `y-1, y, y+1` (replicated at the frame's top and
+        /// bottom) as needed; returns their slots.
+        fn window(&mut self, frame: &FrameView, y: usize) -> [usize; 3] {
+            let last = frame.height().saturating_sub(1);
+            let ys = [
+                y.saturating_sub(1),
+                y.min(last),
+                y.saturating_add(1).min(last),
+            ];
+            for &r in &ys {
+                let slot = r % 3;
+                if let (Some(buf), Some(held)) = (self.rows.get_mut(slot), self.held.get_mut(slot))
+                    && *held != r
+                {
+                    convert_packed(frame.row(r), buf);
+                    *held = r;
+                }
+            }
+            ys.map(|r| r % 3)
+        }
+
+        /// The 5 words of pixel `x`'s lanes in row slot `slot`.
+        #[inline(always)]
+        fn words(&self, slot: usize, x: usize) -> &[u32; ROW_PAIRS] {
+            const ZERO: [u32; ROW_PAIRS] = [0; ROW_PAIRS];
+            let lane = 3 * x;
+            self.rows
+                .get(slot)
+                .and_then(|r| r.get(lane % 2))
+                .and_then(|r| r.get(lane / 2..))
+                .and_then(|s| s.first_chunk::<ROW_PAIRS>())
+                .unwrap_or(&ZERO)
+        }
+
+        /// [`Kernel::pixels`] on packed words: `PGROUP` pixels, two units at a time.
+        #[inline(never)]
+        fn pixels(&self, kernel: &Kernel, xs: &[[&[u32; ROW_PAIRS]; 3]; PGROUP]) -> [u8; PGROUP] {
+            let mut acc = [kernel.b2; PGROUP];
+            let n = kernel.n.min(UNITS);
+            let units = kernel.units.get(..n).unwrap_or(&[]);
+            let weights = self.w.get(..n).unwrap_or(&[]);
+            for ([ua, ub], [wa, wb]) in units
+                .as_chunks::<2>()
+                .0
+                .iter()
+                .zip(weights.as_chunks::<2>().0)
+            {
+                let mut sa = [ua.c; PGROUP];
+                let mut sb = [ub.c; PGROUP];
+                for (dy, (wa, wb)) in wa.iter().zip(wb).enumerate() {
+                    for (p, x) in xs.iter().enumerate() {
+                        let Some(x) = x.get(dy) else { continue };
+                        let (Some(a), Some(b)) = (sa.get_mut(p), sb.get_mut(p)) else {
+                            continue;
+                        };
+                        *a = a.wrapping_add(dot_words(wa, x));
+                        *b = b.wrapping_add(dot_words(wb, x));
+                    }
+                }
+                for (a, (&s_a, &s_b)) in acc.iter_mut().zip(sa.iter().zip(&sb)) {
+                    *a += i64::from(ua.w2) * i64::from(sigmoid(s_a >> kernel.drop))
+                        + i64::from(ub.w2) * i64::from(sigmoid(s_b >> kernel.drop));
+                }
+            }
+            acc.map(|a| grey_fast(a, kernel.shift2))
+        }
+    }
+
+    impl RowPath for PackedRows {
+        fn row(
+            &mut self,
+            kernel: &Kernel,
+            frame: &FrameView,
+            y: usize,
+            step: usize,
+            out: &mut [u8],
+        ) {
+            let slots = self.window(frame, y);
+            let n = out.len();
+            let mut groups = out.chunks_exact_mut(PGROUP);
+            let this = &*self;
+            let inputs = |x: usize| slots.map(|s| this.words(s, x));
+            for (i, o) in groups.by_ref().enumerate() {
+                let xs = core::array::from_fn(|p| inputs(step * (PGROUP * i + p)));
+                o.copy_from_slice(&this.pixels(kernel, &xs));
+            }
+            let rest = groups.into_remainder();
+            if rest.is_empty() {
+                return;
+            }
+            let first = n - rest.len();
+            // Lanes past the row's end repeat its last sample.
+            let xs = core::array::from_fn(|p| inputs(step * (first + p).min(n.saturating_sub(1))));
+            let g = this.pixels(kernel, &xs);
+            for (o, &v) in rest.iter_mut().zip(&g) {
+                *o = v;
+            }
+        }
+    }
+
+    /// Two `i16` lanes in one word, `lo` in the low half.
+    #[inline(always)]
+    fn pack(lo: i16, hi: i16) -> u32 {
+        u32::from(lo as u16) | (u32::from(hi as u16) << 16)
+    }
+
+    /// `Σ lo(w)·lo(x) + hi(w)·hi(x)` over packed words (see [`dot_pairs`]).
+    #[inline(always)]
+    fn dot_words(w: &[u32; ROW_PAIRS], x: &[u32; ROW_PAIRS]) -> i32 {
+        w.iter().zip(x).fold(0i32, |acc, (&w, &x)| {
+            let lo = i32::from(w as i16).wrapping_mul(i32::from(x as i16));
+            let hi = i32::from((w >> 16) as i16).wrapping_mul(i32::from((x >> 16) as i16));
+            acc.wrapping_add(lo).wrapping_add(hi)
+        })
+    }
+
+    /// [`convert`] into both parities of packed words.
+    fn convert_packed(row: &[u8], buf: &mut [[u32; ROW_WORDS]; 2]) {
+        let edge_l = row.get(..3).unwrap_or(&[]);
+        let edge_r = row.get(row.len().saturating_sub(3)..).unwrap_or(&[]);
+        let used = (row.len() + 6).div_ceil(2) + 1;
+        for (s, words) in buf.iter_mut().enumerate() {
+            let mut lanes = edge_l
+                .iter()
+                .chain(row)
+                .chain(edge_r)
+                .skip(s)
+                .map(|&b| u32::from(b));
+            for word in words.iter_mut().take(used) {
+                let lo = lanes.next().unwrap_or(0);
+                let hi = lanes.next().unwrap_or(0);
+                *word = lo | (hi << 16);
+            }
+        }
+    }
+}
+
 /// Widens an RGB row into `buf`: first pixel, the row, last pixel. The
 /// lanes after it keep what they held (zero or bytes of an earlier row):
 /// only the zero-weight lane reads them.
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
 fn convert(row: &[u8], buf: &mut [i16; ROW_BUF]) {
     let edge_l = row.get(..3).unwrap_or(&[]);
     let edge_r = row.get(row.len().saturating_sub(3)..).unwrap_or(&[]);
@@ -833,15 +1052,66 @@ mod tests {
             let sub = if half { Subsample::Half } else { Subsample::Full };
             let mut grey = vec![0xA5u8; w * h + 5];
             segment(&net, &frame, sub, &mut grey).unwrap();
+            let [wide, packed] = both_paths(&net, &frame, sub);
             for y in 0..h {
                 for x in 0..w {
                     let (sx, sy) = if half { (x & !1, y & !1) } else { (x, y) };
                     let want = classify(&net, &neighbourhood(&frame, sx, sy));
                     prop_assert_eq!(grey[y * w + x], want, "({}, {})", x, y);
+                    prop_assert_eq!(wide[y * w + x], want, "i16 path ({}, {})", x, y);
+                    prop_assert_eq!(packed[y * w + x], want, "packed path ({}, {})", x, y);
                 }
             }
             prop_assert!(grey[w * h..].iter().all(|&b| b == 0xA5), "wrote past w*h");
         }
+
+        /// Dropped (zero output weight) and folded (zero input weights)
+        /// units change nothing, on both kernel paths.
+        #[test]
+        fn units_with_zero_weights_are_skipped_exactly(
+            seed in any::<u64>(),
+            zero_out in any::<u32>(),
+            zero_in in any::<u32>(),
+            half in any::<bool>(),
+        ) {
+            let mut rng = TestRng(seed);
+            let mut f = random_float_net(&mut rng, 2.0);
+            for j in 0..HIDDEN {
+                if zero_out & (1 << j) != 0 {
+                    f.w2[j] = 0.0;
+                }
+                if zero_in & (1 << j) != 0 {
+                    f.w1[j] = [0.0; INPUTS];
+                }
+            }
+            let net = Weights::quantise(&f).unwrap();
+            let (w, h) = (19, 6);
+            let buf = random_frame(&mut rng, w, h, 0);
+            let frame = FrameView::new(&buf, w, h).unwrap();
+            let sub = if half { Subsample::Half } else { Subsample::Full };
+            for grey in both_paths(&net, &frame, sub) {
+                for y in 0..h {
+                    for x in 0..w {
+                        let (sx, sy) = if half { (x & !1, y & !1) } else { (x, y) };
+                        let want = classify(&net, &neighbourhood(&frame, sx, sy));
+                        prop_assert_eq!(grey[y * w + x], want, "({}, {})", x, y);
+                    }
+                }
+            }
+        }
+    }
+
+    /// `segment`'s output through the `i16` path and the packed (M7) path,
+    /// whichever this target uses by default.
+    fn both_paths(net: &Weights, frame: &FrameView, sub: Subsample) -> [Vec<u8>; 2] {
+        let kernel = Kernel::new(net);
+        let n = frame.geometry().pixels();
+        let mut wide = vec![0u8; n];
+        run_rows(&kernel, &mut RowCache::new(), frame, sub, &mut wide);
+        let mut packed = vec![0u8; n];
+        let mut rows = packed::PackedRows::new(&kernel);
+        run_rows(&kernel, &mut rows, frame, sub, &mut packed);
+        [wide, packed]
     }
 
     #[test]
