@@ -23,7 +23,7 @@ impl Default for Intrinsics {
         Intrinsics {
             width: goji_core::WIDTH,
             height: goji_core::HEIGHT,
-            hfov_deg: 68.0,
+            hfov_deg: 90.0,
         }
     }
 }

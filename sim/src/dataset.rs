@@ -136,7 +136,7 @@ impl FrameConfig {
             along: rng.range(3.0, 9.0),
             lateral: rng.range(-0.2, 0.2),
             yaw: rng.range(-5.0, 5.0).to_radians(),
-            pitch: rng.range(15.0, 20.0).to_radians(),
+            pitch: rng.range(30.0, 34.0).to_radians(),
             roll: rng.range(-1.5, 1.5).to_radians(),
             height: rng.range(0.45, 0.7),
             speed: rng.range(0.0, 1.0),

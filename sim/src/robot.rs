@@ -81,8 +81,8 @@ impl Default for RobotParams {
             wheel_radius: 0.12,
             // High enough that the bottom row sees both corridor edges (at 0.6 m the soil
             // fills the bottom rows and the octagon's lower half carries no lateral information).
-            camera_mount: Vec3::new(0.42, 0.0, 0.9),
-            camera_pitch: 20f32.to_radians(),
+            camera_mount: Vec3::new(0.42, 0.0, 0.6),
+            camera_pitch: 32f32.to_radians(),
             intrinsics: Intrinsics::default(),
             max_speed: 1.5,
             max_accel: 0.8,
