@@ -292,11 +292,55 @@ impl Terrain {
     }
 
     /// Grid cell containing (x, y) (clamped to the grid) and the position inside it.
+    #[inline]
     fn locate(&self, x: f32, y: f32) -> (usize, usize, f32, f32) {
-        let gx = ((x - self.x0) / self.cell).clamp(0.0, (self.nx - 1) as f32 - 1e-3);
-        let gy = ((y - self.y0) / self.cell).clamp(0.0, (self.ny - 1) as f32 - 1e-3);
+        // `f32::clamp` written out (same result, NaN passes through): the library version checks
+        // its bounds on every call, and this runs several times per pixel.
+        let clamp = |v: f32, hi: f32| {
+            let v = if v < 0.0 { 0.0 } else { v };
+            if v > hi { hi } else { v }
+        };
+        const SMALL: usize = 1 << 24;
+        if self.nx < SMALL && self.ny < SMALL {
+            // Every grid index is an exact f32 and fits i32: the i32 conversions give the same
+            // values as the usize ones below, which x86_64 has no single instruction for.
+            let gx = clamp(
+                (x - self.x0) / self.cell,
+                (self.nx - 1) as i32 as f32 - 1e-3,
+            );
+            let gy = clamp(
+                (y - self.y0) / self.cell,
+                (self.ny - 1) as i32 as f32 - 1e-3,
+            );
+            let (i, j) = (gx as i32, gy as i32);
+            return (i as usize, j as usize, gx - i as f32, gy - j as f32);
+        }
+        let gx = clamp((x - self.x0) / self.cell, (self.nx - 1) as f32 - 1e-3);
+        let gy = clamp((y - self.y0) / self.cell, (self.ny - 1) as f32 - 1e-3);
         let (i, j) = (gx as usize, gy as usize);
         (i, j, gx - i as f32, gy - j as f32)
+    }
+
+    /// The four values of `grid` (row-major like `heights`) at the corners of cell (i, j): one
+    /// bounds check where the cell lies inside the grid (always, after `locate`), else the
+    /// clamped lookups of [`Terrain::h`].
+    #[inline]
+    fn corners<T: Copy>(&self, grid: &[T], i: usize, j: usize, zero: T) -> [T; 4] {
+        let k = j * self.nx + i;
+        if i + 1 < self.nx
+            && j + 1 < self.ny
+            && let Some(q) = grid.get(k..k + self.nx + 2)
+            && let (Some(&a), Some(&b), Some(&c), Some(&d)) =
+                (q.first(), q.get(1), q.get(self.nx), q.get(self.nx + 1))
+        {
+            return [a, b, c, d];
+        }
+        let g = |i: usize, j: usize| {
+            grid.get(j.min(self.ny - 1) * self.nx + i.min(self.nx - 1))
+                .copied()
+                .unwrap_or(zero)
+        };
+        [g(i, j), g(i + 1, j), g(i, j + 1), g(i + 1, j + 1)]
     }
 
     /// Ground height at (x, y); clamped at the grid's border.
@@ -307,12 +351,7 @@ impl Terrain {
     /// Height and its exact slope (d/dx, d/dy) on the triangle under (x, y).
     fn height_slope(&self, x: f32, y: f32) -> (f32, f32, f32) {
         let (i, j, fx, fy) = self.locate(x, y);
-        let (h00, h10, h01, h11) = (
-            self.h(i, j),
-            self.h(i + 1, j),
-            self.h(i, j + 1),
-            self.h(i + 1, j + 1),
-        );
+        let [h00, h10, h01, h11] = self.corners(&self.heights, i, j, 0.0);
         let k = 1.0 / self.cell;
         if fx >= fy {
             let (sx, sy) = (h10 - h00, h11 - h10);
@@ -327,13 +366,7 @@ impl Terrain {
     /// smooth across the grid's triangles.
     pub fn normal(&self, x: f32, y: f32) -> Vec3 {
         let (i, j, fx, fy) = self.locate(x, y);
-        let g = |i: usize, j: usize| {
-            self.gradients
-                .get(j.min(self.ny - 1) * self.nx + i.min(self.nx - 1))
-                .copied()
-                .unwrap_or([0.0; 2])
-        };
-        let (g00, g10, g01, g11) = (g(i, j), g(i + 1, j), g(i, j + 1), g(i + 1, j + 1));
+        let [g00, g10, g01, g11] = self.corners(&self.gradients, i, j, [0.0; 2]);
         let bl = |c: usize| {
             let a = g00[c] + (g10[c] - g00[c]) * fx;
             let b = g01[c] + (g11[c] - g01[c]) * fx;
@@ -499,12 +532,17 @@ impl Garden {
 
     /// Signed lateral distance from (x, y) to the nearest row centre line, and that row.
     pub fn nearest_row(&self, x: f32, y: f32) -> (f32, usize) {
-        let rel = y - self.row_y(0, x);
-        let k = (rel / self.spec.row_spacing)
-            .round()
+        // row_y with the curve evaluated once (it is the same for both rows).
+        let cy = self.curve_y(x);
+        let row_y = |row: usize| {
+            let k = row as f32 - (self.spec.rows as f32 - 1.0) * 0.5;
+            cy + k * self.spec.row_spacing
+        };
+        let rel = y - row_y(0);
+        let k = crate::noise::round(rel / self.spec.row_spacing)
             .clamp(0.0, (self.spec.rows - 1) as f32);
         let row = k as usize;
-        (y - self.row_y(row, x), row)
+        (y - row_y(row), row)
     }
 
     fn make_terrain(&self, rng: &mut Rng) -> Terrain {

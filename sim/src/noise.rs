@@ -97,9 +97,49 @@ pub fn floor_i(x: f32) -> i32 {
     i - i32::from(x < i as f32)
 }
 
+/// A lattice seed with its mixing hash done once: the texture loops call noise with a handful of
+/// fixed seeds, so mixing the seed again on every call is wasted work. Same values as the
+/// functions that take a raw seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Seed(u32);
+
+impl Seed {
+    /// Mixes `seed` once.
+    pub fn new(seed: u32) -> Seed {
+        Seed(seed_mix(seed))
+    }
+}
+
+/// `v.round()` (half away from zero, sign of zero kept) without the libm call it is on x86_64
+/// without SSE4.1; the same value for every input.
+#[inline]
+pub fn round(v: f32) -> f32 {
+    // NaN, infinities and |v| ≥ 2^23 (already integers) come back unchanged, as from `round`.
+    if !(v.abs() < 8_388_608.0) {
+        return v;
+    }
+    let t = v as i32 as f32;
+    // Exact: the fractional part of a float is representable.
+    let f = v - t;
+    let r = if f >= 0.5 {
+        t + 1.0
+    } else if f <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    r.copysign(v)
+}
+
 /// Hash of an integer lattice point and a seed → [0, 1).
 pub fn hash3(x: i32, y: i32, z: i32, seed: u32) -> f32 {
-    let h = seed_mix(seed)
+    hash3_s(x, y, z, Seed::new(seed))
+}
+
+/// [`hash3`] with a pre-mixed seed.
+#[inline]
+pub fn hash3_s(x: i32, y: i32, z: i32, s: Seed) -> f32 {
+    let h = s.0
         ^ (x as u32).wrapping_mul(PX)
         ^ (y as u32).wrapping_mul(PY)
         ^ (z as u32).wrapping_mul(PZ);
@@ -115,6 +155,7 @@ fn lerp(a: f32, b: f32, t: f32) -> f32 {
 }
 
 /// Lattice cell of one coordinate: the two corner hash terms and the fractional part.
+#[inline]
 fn axis(v: f32, p: u32) -> (u32, u32, f32) {
     let i = floor_i(v);
     let h0 = (i as u32).wrapping_mul(p);
@@ -123,7 +164,13 @@ fn axis(v: f32, p: u32) -> (u32, u32, f32) {
 
 /// Trilinear value noise in [0, 1) with smoothstep interpolation.
 pub fn value3(x: f32, y: f32, z: f32, seed: u32) -> f32 {
-    let s = seed_mix(seed);
+    value3_s(x, y, z, Seed::new(seed))
+}
+
+/// [`value3`] with a pre-mixed seed.
+#[inline]
+pub fn value3_s(x: f32, y: f32, z: f32, seed: Seed) -> f32 {
+    let s = seed.0;
     let (x0, x1, fx) = axis(x, PX);
     let (y0, y1, fy) = axis(y, PY);
     let (z0, z1, fz) = axis(z, PZ);
@@ -139,7 +186,13 @@ pub fn value3(x: f32, y: f32, z: f32, seed: u32) -> f32 {
 /// Three independent trilinear value noises in [0, 1) at one point (one hash per corner, split
 /// into three 10-bit channels): a cheap random vector field, e.g. for normal jitter.
 pub fn value3x3(x: f32, y: f32, z: f32, seed: u32) -> [f32; 3] {
-    let s = seed_mix(seed);
+    value3x3_s(x, y, z, Seed::new(seed))
+}
+
+/// [`value3x3`] with a pre-mixed seed.
+#[inline]
+pub fn value3x3_s(x: f32, y: f32, z: f32, seed: Seed) -> [f32; 3] {
+    let s = seed.0;
     let (x0, x1, fx) = axis(x, PX);
     let (y0, y1, fy) = axis(y, PY);
     let (z0, z1, fz) = axis(z, PZ);
@@ -175,19 +228,104 @@ pub fn value2(x: f32, y: f32, seed: u32) -> f32 {
 /// Bilinear value noise in [0, 1) and its gradient (d/dx, d/dy in noise units per unit of x, y),
 /// so bump mapping needs one evaluation instead of three.
 pub fn value2_grad(x: f32, y: f32, seed: u32) -> (f32, f32, f32) {
-    let s = seed_mix(seed);
+    let s = Seed::new(seed).0;
     let (x0, x1, fx) = axis(x, PX);
     let (y0, y1, fy) = axis(y, PY);
+    let c = |a: u32, b: u32| unit(finish(s ^ a ^ b));
+    let corners = [c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1)];
+    interp2(corners, fx, fy)
+}
+
+/// The bilinear smoothstep blend of a cell's corner values (00, 10, 01, 11) and its gradient.
+#[inline]
+fn interp2([c00, c10, c01, c11]: [f32; 4], fx: f32, fy: f32) -> (f32, f32, f32) {
     let (tx, ty) = (smooth(fx), smooth(fy));
     let (dtx, dty) = (6.0 * fx * (1.0 - fx), 6.0 * fy * (1.0 - fy));
-    let c = |a: u32, b: u32| unit(finish(s ^ a ^ b));
-    let (c00, c10, c01, c11) = (c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1));
     let a = lerp(c00, c10, tx);
     let b = lerp(c01, c11, tx);
     let v = lerp(a, b, ty);
     let dx = lerp(c10 - c00, c11 - c01, ty) * dtx;
     let dy = (b - a) * dty;
     (v, dx, dy)
+}
+
+/// [`value2_grad`] that keeps the corner values of the last lattice cell it was asked about:
+/// neighbouring pixels mostly land in the same cell of low-frequency noise, and a corner value
+/// is a pure function of the cell and seed, so the results are the same as without the cache.
+#[derive(Debug, Clone)]
+pub struct Value2Cache {
+    s: u32,
+    /// The cell whose corners are held (always valid: starts at (i32::MIN, i32::MIN)).
+    cell: (i32, i32),
+    corners: [f32; 4],
+}
+
+impl Value2Cache {
+    /// An empty cache for noise of this (raw) seed.
+    pub fn new(seed: u32) -> Value2Cache {
+        let s = Seed::new(seed).0;
+        let cell = (i32::MIN, i32::MIN);
+        Value2Cache {
+            s,
+            cell,
+            corners: Self::corners(s, cell),
+        }
+    }
+
+    #[inline]
+    fn corners(s: u32, (i, j): (i32, i32)) -> [f32; 4] {
+        let (x0, y0) = ((i as u32).wrapping_mul(PX), (j as u32).wrapping_mul(PY));
+        let (x1, y1) = (x0.wrapping_add(PX), y0.wrapping_add(PY));
+        let c = |a: u32, b: u32| unit(finish(s ^ a ^ b));
+        [c(x0, y0), c(x1, y0), c(x0, y1), c(x1, y1)]
+    }
+
+    /// Same as `value2_grad(x, y, seed)`.
+    #[inline]
+    pub fn grad(&mut self, x: f32, y: f32) -> (f32, f32, f32) {
+        let (i, j) = (floor_i(x), floor_i(y));
+        let (fx, fy) = (x - i as f32, y - j as f32);
+        if self.cell != (i, j) {
+            self.cell = (i, j);
+            self.corners = Self::corners(self.s, self.cell);
+        }
+        interp2(self.corners, fx, fy)
+    }
+
+    /// Same as `value2(x, y, seed)`.
+    #[inline]
+    pub fn value(&mut self, x: f32, y: f32) -> f32 {
+        self.grad(x, y).0
+    }
+}
+
+/// [`fbm2`] with one [`Value2Cache`] per octave (seeds `seed + o · 7919`, as fbm2 uses).
+#[derive(Debug, Clone)]
+pub struct Fbm2Cache {
+    octaves: Vec<Value2Cache>,
+}
+
+impl Fbm2Cache {
+    /// Caches for `octaves` layers of the noise of `seed`.
+    pub fn new(octaves: u32, seed: u32) -> Fbm2Cache {
+        Fbm2Cache {
+            octaves: (0..octaves)
+                .map(|o| Value2Cache::new(seed.wrapping_add(o * 7919)))
+                .collect(),
+        }
+    }
+
+    /// Same as `fbm2(x, y, octaves, seed)`.
+    pub fn value(&mut self, x: f32, y: f32) -> f32 {
+        let (mut sum, mut amp, mut norm, mut f) = (0.0, 1.0, 0.0, 1.0);
+        for oct in &mut self.octaves {
+            sum += amp * oct.value(x * f, y * f);
+            norm += amp;
+            amp *= 0.5;
+            f *= 2.03;
+        }
+        sum / norm
+    }
 }
 
 /// Fractal sum of `octaves` layers of [`value2`], normalised to [0, 1).
@@ -256,6 +394,71 @@ mod tests {
             assert!((v - value2(x, y, 5)).abs() < 1e-6);
             // Central differences straddle lattice lines now and then; allow for that.
             assert!((dx - fx).abs() < 0.05 && (dy - fy).abs() < 0.05, "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn cached_and_premixed_noise_match_the_plain_functions() {
+        let mut rng = Rng::new(11);
+        let (mut v2, mut fb) = (Value2Cache::new(0x1177), Fbm2Cache::new(3, 0x1177));
+        for _ in 0..20_000 {
+            // Small steps (cache hits) and jumps (misses), negative coordinates included.
+            let (x, y, z) = if rng.chance(0.5) {
+                (
+                    rng.range(-3.0, 3.0),
+                    rng.range(-3.0, 3.0),
+                    rng.range(-3.0, 3.0),
+                )
+            } else {
+                (rng.range(-300.0, 300.0), rng.range(-300.0, 300.0), 0.5)
+            };
+            let bits = |t: (f32, f32, f32)| (t.0.to_bits(), t.1.to_bits(), t.2.to_bits());
+            assert_eq!(bits(v2.grad(x, y)), bits(value2_grad(x, y, 0x1177)));
+            assert_eq!(v2.value(x, y).to_bits(), value2(x, y, 0x1177).to_bits());
+            assert_eq!(fb.value(x, y).to_bits(), fbm2(x, y, 3, 0x1177).to_bits());
+            let s = Seed::new(9);
+            assert_eq!(value3_s(x, y, z, s).to_bits(), value3(x, y, z, 9).to_bits());
+            assert_eq!(value3x3_s(x, y, z, s), value3x3(x, y, z, 9));
+            let (i, j) = (x as i32, y as i32);
+            assert_eq!(hash3_s(i, j, 7, s).to_bits(), hash3(i, j, 7, 9).to_bits());
+        }
+        // A first lookup in the cell of the initial key is computed, not served stale.
+        let mut c = Value2Cache::new(5);
+        let far = -2_147_483_648.0; // floor_i gives i32::MIN, the initial key
+        assert_eq!(c.grad(far, far), value2_grad(far, far, 5));
+    }
+
+    #[test]
+    fn round_matches_the_library_round() {
+        let mut rng = Rng::new(5);
+        let mut check = |v: f32| {
+            assert_eq!(round(v).to_bits(), v.round().to_bits(), "{v}");
+        };
+        for v in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999997,
+            -0.49999997,
+            8388607.5,
+            -8388607.5,
+            8388608.0,
+            1.0e20,
+            -1.0e20,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+        ] {
+            check(v);
+        }
+        assert!(round(f32::NAN).is_nan());
+        for _ in 0..100_000 {
+            check(rng.range(-600.0, 600.0));
+            check(rng.normal() * 3.0);
         }
     }
 

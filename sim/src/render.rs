@@ -14,7 +14,7 @@ use crate::camera::{Camera, Vec3};
 use crate::error::SimError;
 use crate::garden::{Garden, Material};
 use crate::lighting::{Category, Lighting};
-use crate::noise::{floor_i, hash3, value2, value2_grad, value3, value3x3};
+use crate::noise::{Fbm2Cache, Seed, Value2Cache, floor_i, hash3_s, value3_s, value3x3_s};
 use crate::world::{Hit, World};
 use std::path::Path;
 
@@ -157,7 +157,14 @@ impl Frame {
 
     /// Writes the RGB image as PNG.
     pub fn save_png(&self, path: &Path) -> Result<(), SimError> {
-        write_file(path, &self.png_bytes()?)
+        let bytes = self.png_bytes().map_err(|e| match e {
+            SimError::Image { message, .. } => SimError::Image {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })?;
+        write_file(path, &bytes)
     }
 }
 
@@ -175,6 +182,17 @@ pub(crate) fn encode_png(
     ty: image::ExtendedColorType,
 ) -> Result<Vec<u8>, SimError> {
     use image::ImageEncoder;
+    // The encoder panics on a buffer of the wrong length; a frame with public fields can have one.
+    let needed = (w as u64 * h as u64).saturating_mul(u64::from(ty.bits_per_pixel() / 8));
+    if data.len() as u64 != needed || u32::try_from(w).is_err() || u32::try_from(h).is_err() {
+        return Err(SimError::Image {
+            path: Default::default(),
+            message: format!(
+                "{w}x{h} image needs {needed} bytes of pixels, got {}",
+                data.len()
+            ),
+        });
+    }
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
         .write_image(data, w as u32, h as u32, ty)
@@ -210,6 +228,9 @@ struct ShadowMap {
     b0: f32,
     nx: usize,
     ny: usize,
+    /// `(nx - 1) as f32` and `(ny - 1) as f32`, the map's far edges in texels.
+    a_end: f32,
+    b_end: f32,
     /// Occluder depth from the plane along -sun; NaN = not computed yet, INFINITY = open sky.
     depth: Vec<f32>,
 }
@@ -268,6 +289,8 @@ impl ShadowMap {
             b0: bmin,
             nx,
             ny,
+            a_end: (nx - 1) as f32,
+            b_end: (ny - 1) as f32,
             depth: vec![f32::NAN; nx * ny],
         }
     }
@@ -278,14 +301,20 @@ impl ShadowMap {
         self.q + self.su * a + self.sv * b
     }
 
+    /// Occluder depth of texel (i, j), traced the first time it is asked for.
+    #[inline]
     fn occluder(&mut self, world: &World, i: usize, j: usize) -> f32 {
         let k = j * self.nx + i;
-        let Some(&d) = self.depth.get(k) else {
-            return f32::INFINITY;
-        };
-        if !d.is_nan() {
-            return d;
+        match self.depth.get(k) {
+            None => f32::INFINITY,
+            Some(&d) if !d.is_nan() => d,
+            Some(_) => self.fill(world, i, j),
         }
+    }
+
+    #[inline(never)]
+    fn fill(&mut self, world: &World, i: usize, j: usize) -> f32 {
+        let k = j * self.nx + i;
         // Fill the whole block around the texel with one traversal for its parallel rays.
         let (i0, j0) = (
             i / SHADOW_BLOCK * SHADOW_BLOCK,
@@ -333,12 +362,15 @@ impl ShadowMap {
         let rel = p - self.q;
         let a = (rel.dot(self.su) - self.a0) / self.texel - 0.5;
         let b = (rel.dot(self.sv) - self.b0) / self.texel - 0.5;
-        if a < 0.0 || b < 0.0 || a >= (self.nx - 1) as f32 || b >= (self.ny - 1) as f32 {
+        if a < 0.0 || b < 0.0 || a >= self.a_end || b >= self.b_end {
             return 1.0;
         }
         let depth_p = -rel.dot(self.sun);
-        let (i, j) = (a as usize, b as usize);
+        // The map is a few thousand texels a side at most (see `new`), so a and b (or NaN, which
+        // converts to 0 either way) fit i32: the same indices as `as usize`, in one instruction.
+        let (i, j) = (a as i32, b as i32);
         let (fa, fb) = (a - i as f32, b - j as f32);
+        let (i, j) = (i as usize, j as usize);
         let mut lit = |ii: usize, jj: usize| -> f32 {
             if self.occluder(world, ii, jj) < depth_p - SHADOW_BIAS {
                 0.0
@@ -437,6 +469,120 @@ fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// A camera with its axes and focal length worked out once per frame: the same arithmetic as
+/// [`Camera::unproject`] and [`Camera::project`] (so the same rays, bit for bit), without their
+/// sine, cosine and tangent on every call.
+struct View {
+    position: Vec3,
+    f: Vec3,
+    r: Vec3,
+    d: Vec3,
+    k: f32,
+    cx: f32,
+    cy: f32,
+}
+
+impl View {
+    fn new(camera: &Camera) -> View {
+        let (f, r, d) = camera.pose.axes();
+        View {
+            position: camera.pose.position,
+            f,
+            r,
+            d,
+            k: camera.intrinsics.focal(),
+            cx: camera.intrinsics.width as f32 * 0.5,
+            cy: camera.intrinsics.height as f32 * 0.5,
+        }
+    }
+
+    /// [`Camera::pixel_ray`].
+    #[inline]
+    fn pixel_ray(&self, px: usize, py: usize) -> Vec3 {
+        let (u, v) = (px as f32 + 0.5, py as f32 + 0.5);
+        let x = (u - self.cx) / self.k;
+        let y = (v - self.cy) / self.k;
+        (self.f + self.r * x + self.d * y).normalize()
+    }
+
+    /// [`Camera::project`].
+    #[inline]
+    fn project(&self, p: Vec3) -> Option<(f32, f32)> {
+        let rel = p - self.position;
+        let z = rel.dot(self.f);
+        if z <= 1e-6 {
+            return None;
+        }
+        let u = self.cx + self.k * rel.dot(self.r) / z;
+        let v = self.cy + self.k * rel.dot(self.d) / z;
+        Some((u, v))
+    }
+}
+
+/// The soil texture's noise with the last lattice cell of each layer kept (neighbouring pixels
+/// share cells), and the stone and grain seeds mixed once: same values as uncached noise.
+struct GroundNoise {
+    patches: Fbm2Cache,
+    clod_a: Value2Cache,
+    clod_b: Value2Cache,
+    grain: Value2Cache,
+    litter: Value2Cache,
+    stones: Seed,
+}
+
+impl GroundNoise {
+    fn new(seed: u32) -> GroundNoise {
+        GroundNoise {
+            patches: Fbm2Cache::new(3, seed),
+            clod_a: Value2Cache::new(seed ^ 0xC10D),
+            clod_b: Value2Cache::new(seed ^ 0xC10E),
+            grain: Value2Cache::new(seed ^ 0x6A11),
+            litter: Value2Cache::new(seed ^ 0x1177),
+            stones: Seed::new(seed),
+        }
+    }
+
+    /// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows.
+    /// Returns the value and its gradient per metre (for the bump).
+    fn clod(&mut self, x: f32, y: f32) -> (f32, f32, f32) {
+        let (a, ax, ay) = self.clod_a.grad(x * 22.0, y * 22.0);
+        let (b, bu, bw) = self
+            .clod_b
+            .grad((x * 0.8 + y * 0.6) * 37.0, (y * 0.8 - x * 0.6) * 37.0);
+        (
+            0.6 * a + 0.4 * b,
+            0.6 * 22.0 * ax + 0.4 * 37.0 * (0.8 * bu - 0.6 * bw),
+            0.6 * 22.0 * ay + 0.4 * 37.0 * (0.6 * bu + 0.8 * bw),
+        )
+    }
+}
+
+/// Seeds of the plant textures, mixed once per frame.
+struct PlantNoise {
+    jitter: Seed,
+    leaf: Seed,
+    edge: Seed,
+    bark: Seed,
+}
+
+impl PlantNoise {
+    fn new(seed: u32) -> PlantNoise {
+        PlantNoise {
+            jitter: Seed::new(seed ^ 1),
+            leaf: Seed::new(seed ^ 4),
+            edge: Seed::new(seed ^ 6),
+            bark: Seed::new(seed ^ 5),
+        }
+    }
+}
+
+/// Per-band shading state: shadow maps and texture caches.
+struct Shading {
+    shadow: Option<Shadows>,
+    ground: GroundNoise,
+    plant: PlantNoise,
+}
+
 /// Per-pixel result before post-processing.
 #[derive(Clone, Copy)]
 struct Sample {
@@ -488,21 +634,21 @@ impl<'w> Renderer<'w> {
         let cx = w as f32 * 0.5;
         let cy = h as f32 * 0.5;
         let rmax2 = cx * cx + cy * cy;
-        let seed = (opts.noise_seed ^ (opts.noise_seed >> 32)) as u32;
+        let seed = Seed::new((opts.noise_seed ^ (opts.noise_seed >> 32)) as u32);
         let tone = ToneCurve::new();
         for (i, c) in colour.iter().enumerate() {
             let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
             let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
             let vig = 1.0 - opts.vignette * r2 * (0.6 + 0.4 * r2);
             let lum_noise =
-                (hash3(x as i32, y as i32, 7, seed) + hash3(x as i32, y as i32, 8, seed) - 1.0)
+                (hash3_s(x as i32, y as i32, 7, seed) + hash3_s(x as i32, y as i32, 8, seed) - 1.0)
                     * 1.7;
             for (ch, &v) in c.iter().enumerate() {
                 let lin = (v * self.lighting.exposure * vig).max(0.0);
                 let srgb = tone.map(lin);
-                let chroma = (hash3(x as i32, y as i32, ch as i32, seed) - 0.5) * 1.2;
+                let chroma = (hash3_s(x as i32, y as i32, ch as i32, seed) - 0.5) * 1.2;
                 let n = opts.sensor_noise * (lum_noise + chroma);
-                rgb.push((srgb + n).round().clamp(0.0, 255.0) as u8);
+                rgb.push(to_u8(srgb + n));
             }
         }
         if let Some(q) = opts.jpeg_quality {
@@ -523,10 +669,16 @@ impl<'w> Renderer<'w> {
     fn render_rows(&self, camera: &Camera, opts: &RenderOptions, row0: usize, out: &mut [Sample]) {
         let w = camera.intrinsics.width;
         let rows = out.len() / w.max(1);
-        let mut shadow = self.lighting.sun_dir.map(|s| Shadows {
-            fine: ShadowMap::new(s, camera, opts.shadow_texel),
-            coarse: ShadowMap::new(s, camera, opts.shadow_texel * CASCADE),
-        });
+        let seed = self.garden().texture_seed;
+        let mut st = Shading {
+            shadow: self.lighting.sun_dir.map(|s| Shadows {
+                fine: ShadowMap::new(s, camera, opts.shadow_texel),
+                coarse: ShadowMap::new(s, camera, opts.shadow_texel * CASCADE),
+            }),
+            ground: GroundNoise::new(seed),
+            plant: PlantNoise::new(seed),
+        };
+        let view = View::new(camera);
         let o = camera.pose.position;
         let terrain = &self.garden().terrain;
         let px_angle = 1.0 / camera.intrinsics.focal();
@@ -543,22 +695,22 @@ impl<'w> Renderer<'w> {
                 rays.clear();
                 for y in ty..y1 {
                     for x in tx..x1 {
-                        let d = camera.pixel_ray(x, row0 + y);
+                        let d = view.pixel_ray(x, row0 + y);
                         let tg = terrain.intersect(o, d, opts.max_distance);
                         tile.push((y * w + x, d, tg));
                         rays.push((d, tg.unwrap_or(opts.max_distance)));
                     }
                 }
                 let corners = [
-                    camera.pixel_ray(tx, row0 + ty),
-                    camera.pixel_ray(x1 - 1, row0 + ty),
-                    camera.pixel_ray(x1 - 1, row0 + y1 - 1),
-                    camera.pixel_ray(tx, row0 + y1 - 1),
+                    view.pixel_ray(tx, row0 + ty),
+                    view.pixel_ray(x1 - 1, row0 + ty),
+                    view.pixel_ray(x1 - 1, row0 + y1 - 1),
+                    view.pixel_ray(tx, row0 + y1 - 1),
                 ];
                 self.world.trace_tile(o, corners, &rays, &mut hits);
                 for (&(k, d, tg), &hit) in tile.iter().zip(&hits) {
                     if let Some(s) = out.get_mut(k) {
-                        *s = self.sample(o, d, hit, tg, px_angle, &mut shadow);
+                        *s = self.sample(o, d, hit, tg, px_angle, &mut st);
                     }
                 }
             }
@@ -572,22 +724,28 @@ impl<'w> Renderer<'w> {
         hit: Option<Hit>,
         tg: Option<f32>,
         px_angle: f32,
-        shadow: &mut Option<Shadows>,
+        st: &mut Shading,
     ) -> Sample {
         let (colour, plant, depth) = match (hit, tg) {
             (Some(h), _) => {
                 let p = o + d * h.t;
-                let light = shadow
+                let light = st
+                    .shadow
                     .as_mut()
                     .map_or(1.0, |m| m.light(self.world, p, h.t * px_angle));
-                (self.shade_plant(h, p, d, light), true, h.t)
+                (self.shade_plant(h, p, d, light, st), true, h.t)
             }
             (None, Some(t)) => {
                 let p = o + d * t;
-                let light = shadow
+                let light = st
+                    .shadow
                     .as_mut()
                     .map_or(1.0, |m| m.light(self.world, p, t * px_angle));
-                (self.shade_ground(p, t * px_angle, light), false, t)
+                (
+                    self.shade_ground(p, t * px_angle, light, &mut st.ground),
+                    false,
+                    t,
+                )
             }
             (None, None) => (self.sky(d), false, f32::INFINITY),
         };
@@ -625,20 +783,19 @@ impl<'w> Renderer<'w> {
     /// Soil at `p`; `footprint` is the pixel's size on the ground (m, across the view), so
     /// texture finer than a pixel fades to its mean instead of aliasing into noise (and is then
     /// not evaluated).
-    fn shade_ground(&self, p: Vec3, footprint: f32, light: f32) -> [f32; 3] {
+    fn shade_ground(&self, p: Vec3, footprint: f32, light: f32, nz: &mut GroundNoise) -> [f32; 3] {
         let g = self.garden();
-        let seed = g.texture_seed;
         let spec = &g.spec;
         let (dy, _) = g.nearest_row(p.x, p.y);
         let half = spec.row_spacing * 0.5;
         let c_dist = half - dy.abs();
         let rut = 1.0 - ((c_dist - g.rut_offset).abs() / 0.14).min(1.0);
         // Albedo: large patches, clods, grain; ruts compacted and smoother.
-        let patches = 0.82 + 0.36 * crate::noise::fbm2(p.x * 0.6, p.y * 0.6, 3, seed);
+        let patches = 0.82 + 0.36 * nz.patches.value(p.x * 0.6, p.y * 0.6);
         let coarse = smoothstep(0.02, 0.04, footprint);
         let fine = smoothstep(0.006, 0.012, footprint);
         let (clod_n, clod_gx, clod_gy) = if coarse < 1.0 {
-            let (n, gx, gy) = clod_noise(p.x, p.y, seed);
+            let (n, gx, gy) = nz.clod(p.x, p.y);
             let keep = 1.0 - coarse;
             (0.5 + (n - 0.5) * keep, gx * keep, gy * keep)
         } else {
@@ -646,7 +803,7 @@ impl<'w> Renderer<'w> {
         };
         let clod = 0.8 + 0.4 * smoothstep(0.25, 0.75, clod_n) * (1.0 - 0.6 * rut);
         let grain_n = if fine < 1.0 {
-            0.5 + (value2(p.x * 110.0, p.y * 110.0, seed ^ 0x6A11) - 0.5) * (1.0 - fine)
+            0.5 + (nz.grain.value(p.x * 110.0, p.y * 110.0) - 0.5) * (1.0 - fine)
         } else {
             0.5
         };
@@ -659,20 +816,20 @@ impl<'w> Renderer<'w> {
                 spec.canopy_radius.1 * 1.1,
                 dy.abs(),
             );
-        let litter = value2(p.x * 9.0, p.y * 9.0, seed ^ 0x1177);
+        let litter = nz.litter.value(p.x * 9.0, p.y * 9.0);
         albedo = lerp3(albedo, [0.16, 0.12, 0.08], under * (0.35 + 0.4 * litter));
         // Stones: a few per square metre, lighter or darker than the soil.
         let cell = 0.12;
         let (ci, cj) = (floor_i(p.x / cell), floor_i(p.y / cell));
         let mut n = g.terrain.normal(p.x, p.y);
-        if hash3(ci, cj, 11, seed) < 0.09 {
-            let sx = (ci as f32 + 0.2 + 0.6 * hash3(ci, cj, 12, seed)) * cell;
-            let sy = (cj as f32 + 0.2 + 0.6 * hash3(ci, cj, 13, seed)) * cell;
-            let sr = 0.008 + 0.022 * hash3(ci, cj, 14, seed);
+        if hash3_s(ci, cj, 11, nz.stones) < 0.09 {
+            let sx = (ci as f32 + 0.2 + 0.6 * hash3_s(ci, cj, 12, nz.stones)) * cell;
+            let sy = (cj as f32 + 0.2 + 0.6 * hash3_s(ci, cj, 13, nz.stones)) * cell;
+            let sr = 0.008 + 0.022 * hash3_s(ci, cj, 14, nz.stones);
             let (ex, ey) = (p.x - sx, p.y - sy);
             let r2 = (ex * ex + ey * ey) / (sr * sr);
             if r2 < 1.0 {
-                let tone = 0.7 + 0.6 * hash3(ci, cj, 15, seed);
+                let tone = 0.7 + 0.6 * hash3_s(ci, cj, 15, nz.stones);
                 albedo = mul([0.5, 0.48, 0.45], tone);
                 let bulge = (1.0 - r2).sqrt();
                 n = (Vec3::new(ex / sr, ey / sr, bulge * 1.5)).normalize();
@@ -695,9 +852,9 @@ impl<'w> Renderer<'w> {
         modulate(albedo, add(self.direct(n, light), sky))
     }
 
-    fn shade_plant(&self, h: Hit, p: Vec3, d: Vec3, light: f32) -> [f32; 3] {
+    fn shade_plant(&self, h: Hit, p: Vec3, d: Vec3, light: f32, st: &mut Shading) -> [f32; 3] {
         let g = self.garden();
-        let seed = g.texture_seed;
+        let pn = &st.plant;
         match h.material {
             Material::Leaf | Material::Weed => {
                 let Some(b) = g.blobs.get(h.index) else {
@@ -718,12 +875,12 @@ impl<'w> Renderer<'w> {
                     None => (Vec3::new(0.0, 0.0, 1.0), 0.8),
                 };
                 let f = 40.0;
-                let [jx, jy, jz] = value3x3(p.x * f, p.y * f, p.z * f, seed ^ 1);
+                let [jx, jy, jz] = value3x3_s(p.x * f, p.y * f, p.z * f, pn.jitter);
                 let jitter = Vec3::new(jx - 0.5, jy - 0.5, jz - 0.5);
                 let n = (ns * 0.45 + nc * 0.55 + jitter * 1.6).normalize();
                 // Leaf-scale texture: bright blades, dark gaps between them.
-                let leaf = value3(p.x * 70.0, p.y * 70.0, p.z * 70.0, seed ^ 4);
-                let edge = value3(p.x * 140.0, p.y * 140.0, p.z * 140.0, seed ^ 6);
+                let leaf = value3_s(p.x * 70.0, p.y * 70.0, p.z * 70.0, pn.leaf);
+                let edge = value3_s(p.x * 140.0, p.y * 140.0, p.z * 140.0, pn.edge);
                 let tone = (0.55 + 0.8 * leaf) * if edge < 0.22 { 0.55 } else { 1.0 };
                 let albedo = mul(b.colour, tone);
                 let mut c = modulate(
@@ -753,7 +910,7 @@ impl<'w> Renderer<'w> {
                 let ab = tw.b - tw.a;
                 let t = ((p - tw.a).dot(ab) / ab.dot(ab).max(1e-9)).clamp(0.0, 1.0);
                 let n = (p - (tw.a + ab * t)).normalize();
-                let tone = 0.75 + 0.5 * value3(p.x * 60.0, p.y * 60.0, p.z * 60.0, seed ^ 5);
+                let tone = 0.75 + 0.5 * value3_s(p.x * 60.0, p.y * 60.0, p.z * 60.0, pn.bark);
                 let albedo = mul(tw.colour, tone);
                 // Winter shoots stand in the open (no foliage around them), summer ones in the shade
                 // of the leaves.
@@ -770,7 +927,7 @@ impl<'w> Renderer<'w> {
                     ),
                 )
             }
-            Material::Soil => self.shade_ground(p, 0.0, light),
+            Material::Soil => self.shade_ground(p, 0.0, light, &mut st.ground),
         }
     }
 
@@ -780,20 +937,18 @@ impl<'w> Renderer<'w> {
     }
 }
 
-/// Clod-scale soil noise: two value-noise layers on rotated grids, so no lattice shows. Returns
-/// the value and its gradient per metre (for the bump).
-fn clod_noise(x: f32, y: f32, seed: u32) -> (f32, f32, f32) {
-    let (a, ax, ay) = value2_grad(x * 22.0, y * 22.0, seed ^ 0xC10D);
-    let (b, bu, bw) = value2_grad(
-        (x * 0.8 + y * 0.6) * 37.0,
-        (y * 0.8 - x * 0.6) * 37.0,
-        seed ^ 0xC10E,
-    );
-    (
-        0.6 * a + 0.4 * b,
-        0.6 * 22.0 * ax + 0.4 * 37.0 * (0.8 * bu - 0.6 * bw),
-        0.6 * 22.0 * ay + 0.4 * 37.0 * (0.6 * bu + 0.8 * bw),
-    )
+/// `v.round().clamp(0.0, 255.0) as u8` without the libm `roundf` call (x86_64 without SSE4.1
+/// has no rounding instruction): the same value for every input, NaN included (0).
+#[inline]
+fn to_u8(v: f32) -> u8 {
+    // Values beyond [-1, 256] round to beyond [-1, 256] and clamp the same way; NaN stays NaN
+    // and converts to 0, as `NaN as u8` does.
+    let v = v.clamp(-1.0, 256.0);
+    let i = v as i32;
+    // Exact: the fractional part of a float is representable.
+    let f = v - i as f32;
+    let r = i + i32::from(f >= 0.5) - i32::from(f <= -0.5);
+    r.clamp(0, 255) as u8
 }
 
 /// Blurs along each pixel's image motion during the exposure (5 taps), using its depth.
@@ -810,11 +965,15 @@ fn motion_blur(
         c.pose.yaw += m.yaw_rate * dt;
         c
     };
-    let (c0, c1) = (at(-0.5 * m.exposure_s), at(0.5 * m.exposure_s));
+    let (c0, c1) = (
+        View::new(&at(-0.5 * m.exposure_s)),
+        View::new(&at(0.5 * m.exposure_s)),
+    );
+    let view = View::new(camera);
     let mut out = colour.to_vec();
     for (i, s) in samples.iter().enumerate() {
         let (px, py) = (i % w, i / w);
-        let dir = camera.pixel_ray(px, py);
+        let dir = view.pixel_ray(px, py);
         let p = if s.depth.is_finite() {
             camera.pose.position + dir * s.depth
         } else {
@@ -830,8 +989,8 @@ fn motion_blur(
             let u = px as f32 + (b.0 - a.0) * t;
             let v = py as f32 + (b.1 - a.1) * t;
             let (ui, vi) = (
-                u.round().clamp(0.0, (w - 1) as f32) as usize,
-                v.round().clamp(0.0, (h - 1) as f32) as usize,
+                crate::noise::round(u).clamp(0.0, (w - 1) as f32) as usize,
+                crate::noise::round(v).clamp(0.0, (h - 1) as f32) as usize,
             );
             acc = add(acc, colour.get(vi * w + ui).copied().unwrap_or([0.0; 3]));
         }
@@ -845,6 +1004,64 @@ fn motion_blur(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn to_u8_matches_round_clamp_cast() {
+        let mut rng = crate::noise::Rng::new(8);
+        let want = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+        for v in [
+            -0.5,
+            -0.49,
+            0.49,
+            0.5,
+            254.5,
+            255.49,
+            255.5,
+            256.0,
+            1e9,
+            -1e9,
+            f32::NAN,
+        ] {
+            assert_eq!(to_u8(v), want(v), "{v}");
+        }
+        for _ in 0..200_000 {
+            let v = rng.range(-20.0, 280.0);
+            assert_eq!(to_u8(v), want(v), "{v}");
+        }
+    }
+
+    #[test]
+    fn view_rays_and_projections_are_the_cameras() {
+        use crate::camera::{CameraPose, Intrinsics};
+        let mut rng = crate::noise::Rng::new(2);
+        for _ in 0..20 {
+            let cam = Camera::new(
+                Intrinsics::default(),
+                CameraPose {
+                    position: Vec3::new(rng.range(0.0, 9.0), rng.range(-1.0, 1.0), 0.6),
+                    yaw: rng.range(-0.3, 0.3),
+                    pitch: rng.range(0.2, 0.6),
+                    roll: rng.range(-0.03, 0.03),
+                },
+            )
+            .unwrap();
+            let view = View::new(&cam);
+            for (x, y) in [(0, 0), (415, 207), (208, 104), (13, 170)] {
+                let (a, b) = (view.pixel_ray(x, y), cam.pixel_ray(x, y));
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+                let p = cam.pose.position + b * rng.range(0.5, 30.0);
+                assert_eq!(view.project(p), cam.project(p));
+            }
+            assert_eq!(view.project(cam.pose.position - b_fwd(&cam)), None);
+        }
+    }
+
+    fn b_fwd(cam: &Camera) -> Vec3 {
+        cam.pose.axes().0
+    }
 
     #[test]
     fn tone_table_follows_the_formula() {

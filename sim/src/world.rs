@@ -91,45 +91,80 @@ fn untag(data: u128) -> (Material, usize) {
 /// r (0 if o is inside; None if missed or behind). Analytic (cylinder body, then the end
 /// spheres), the same surface as the Rapier capsule collider, without a collider lookup.
 fn capsule_hit(o: Vec3, d: Vec3, a: Vec3, ab: Vec3, r: f32) -> Option<f32> {
-    let oa = o - a;
     let baba = ab.dot(ab);
-    let bard = ab.dot(d);
-    let baoa = ab.dot(oa);
-    let rdoa = d.dot(oa);
-    let oaoa = oa.dot(oa);
-    let qa = baba - bard * bard;
-    let qb = baba * rdoa - baoa * bard;
-    let qc = baba * oaoa - baoa * baoa - r * r * baba;
-    // Inside: within r of the segment.
-    let s = (baoa / baba.max(1e-12)).clamp(0.0, 1.0);
-    let rel = oa - ab * s;
-    if rel.dot(rel) <= r * r {
-        return Some(0.0);
-    }
-    if qa > 1e-12 {
-        let h = qb * qb - qa * qc;
-        if h < 0.0 {
-            return None;
+    CapsuleFrom::new(o, a, ab, r, baba).hit(d, baba, ab.dot(d))
+}
+
+/// The terms of [`capsule_hit`] that do not depend on the ray direction, so a bundle of rays
+/// from one origin computes them once per capsule (same operations, so the same bits).
+struct CapsuleFrom {
+    oa: Vec3,
+    ob: Vec3,
+    baoa: f32,
+    qc: f32,
+    /// |oa|² − r² and |ob|² − r² (the end spheres).
+    c0: f32,
+    c1: f32,
+    inside: bool,
+}
+
+impl CapsuleFrom {
+    #[inline]
+    fn new(o: Vec3, a: Vec3, ab: Vec3, r: f32, baba: f32) -> CapsuleFrom {
+        let oa = o - a;
+        let baoa = ab.dot(oa);
+        let oaoa = oa.dot(oa);
+        let qc = baba * oaoa - baoa * baoa - r * r * baba;
+        // Inside: within r of the segment.
+        let s = (baoa / baba.max(1e-12)).clamp(0.0, 1.0);
+        let rel = oa - ab * s;
+        let ob = o - (a + ab);
+        CapsuleFrom {
+            oa,
+            ob,
+            baoa,
+            qc,
+            c0: oaoa - r * r,
+            c1: ob.dot(ob) - r * r,
+            inside: rel.dot(rel) <= r * r,
         }
-        let t = (-qb - h.sqrt()) / qa;
-        let y = baoa + t * bard;
-        if y > 0.0 && y < baba {
-            return (t >= 0.0).then_some(t);
-        }
     }
-    // An end sphere: the one on the side the body test left from.
-    let mut best: Option<f32> = None;
-    for c in [oa, o - (a + ab)] {
-        let b = d.dot(c);
-        let h = b * b - (c.dot(c) - r * r);
-        if h >= 0.0 {
-            let t = -b - h.sqrt();
-            if t >= 0.0 && best.is_none_or(|x| t < x) {
-                best = Some(t);
+
+    /// The hit along unit direction `d`; `bard` = ab · d.
+    #[inline]
+    fn hit(&self, d: Vec3, baba: f32, bard: f32) -> Option<f32> {
+        if self.inside {
+            return Some(0.0);
+        }
+        let (baoa, oa) = (self.baoa, self.oa);
+        let rdoa = d.dot(oa);
+        let qa = baba - bard * bard;
+        let qb = baba * rdoa - baoa * bard;
+        if qa > 1e-12 {
+            let h = qb * qb - qa * self.qc;
+            if h < 0.0 {
+                return None;
+            }
+            let t = (-qb - h.sqrt()) / qa;
+            let y = baoa + t * bard;
+            if y > 0.0 && y < baba {
+                return (t >= 0.0).then_some(t);
             }
         }
+        // An end sphere: the one on the side the body test left from.
+        let mut best: Option<f32> = None;
+        for (c, cc) in [(oa, self.c0), (self.ob, self.c1)] {
+            let b = d.dot(c);
+            let h = b * b - cc;
+            if h >= 0.0 {
+                let t = -b - h.sqrt();
+                if t >= 0.0 && best.is_none_or(|x| t < x) {
+                    best = Some(t);
+                }
+            }
+        }
+        best
     }
-    best
 }
 
 /// Gap test for a point on a leaf cluster: pure function of the point, so shadows and views agree.
@@ -356,9 +391,13 @@ impl World {
                         }
                     }
                 }
-                Some(Part::Twig { .. }) => {
+                Some(&Part::Twig { a, ab, r, .. }) => {
+                    // leaf_hit's capsule test with the origin's terms worked out once.
+                    let baba = ab.dot(ab);
+                    let from = CapsuleFrom::new(origin, a, ab, r, baba);
                     for (&(dir, _), b) in rays.iter().zip(best.iter_mut()) {
-                        if let Some(t) = self.leaf_hit(id, &Ray::new(origin, dir), b.0)
+                        if let Some(t) = from.hit(dir, baba, ab.dot(dir))
+                            && t <= b.0
                             && nearer(t, id, *b)
                         {
                             *b = (t, id);
@@ -456,9 +495,22 @@ impl World {
                         }
                     }
                 }
-                Some(Part::Twig { .. }) => {
+                Some(&Part::Twig { a, ab, r, .. }) => {
+                    // leaf_hit's capsule test with the direction's terms worked out once, and
+                    // rays skipped whose best hit is nearer than the capsule's bounding ball
+                    // (with a millimetre plus 0.1 % of slack, far above the rounding error of
+                    // the test, so no hit it would find is skipped).
+                    let baba = ab.dot(ab);
+                    let bard = ab.dot(dir);
+                    let m = a + ab * 0.5;
+                    let lb = (m - o0).dot(dir) - (0.5 * baba.sqrt() + r);
+                    let lb = lb - 1e-3 * (1.0 + lb.abs());
                     for (&(o, _), b) in rays.iter().zip(best.iter_mut()) {
-                        if let Some(t) = self.leaf_hit(id, &Ray::new(o, dir), b.0)
+                        if lb > b.0 {
+                            continue;
+                        }
+                        if let Some(t) = CapsuleFrom::new(o, a, ab, r, baba).hit(dir, baba, bard)
+                            && t <= b.0
                             && nearer(t, id, *b)
                         {
                             *b = (t, id);
@@ -650,8 +702,19 @@ mod tests {
 
     #[test]
     fn tile_traversal_finds_what_single_rays_find() {
+        // Summer (mostly leaf balls) and winter (tens of thousands of thin capsules).
+        for season in [crate::garden::Season::Summer, crate::garden::Season::Winter] {
+            bundles_agree_with_single_rays(season);
+        }
+    }
+
+    fn bundles_agree_with_single_rays(season: crate::garden::Season) {
         use crate::camera::{Camera, CameraPose, Intrinsics};
-        let g = Garden::generate(&GardenSpec::default(), 8).unwrap();
+        let spec = GardenSpec {
+            season,
+            ..GardenSpec::default()
+        };
+        let g = Garden::generate(&spec, 8).unwrap();
         let w = World::new(g);
         let c = w.garden.corridor_centre(5.0);
         let cam = Camera::new(
