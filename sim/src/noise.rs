@@ -115,7 +115,7 @@ impl Seed {
 #[inline]
 pub fn round(v: f32) -> f32 {
     // NaN, infinities and |v| ≥ 2^23 (already integers) come back unchanged, as from `round`.
-    if !(v.abs() < 8_388_608.0) {
+    if v.is_nan() || v.abs() >= 8_388_608.0 {
         return v;
     }
     let t = v as i32 as f32;
@@ -431,7 +431,7 @@ mod tests {
     #[test]
     fn round_matches_the_library_round() {
         let mut rng = Rng::new(5);
-        let mut check = |v: f32| {
+        let check = |v: f32| {
             assert_eq!(round(v).to_bits(), v.round().to_bits(), "{v}");
         };
         for v in [

@@ -635,20 +635,24 @@ impl<'w> Renderer<'w> {
         let cy = h as f32 * 0.5;
         let rmax2 = cx * cx + cy * cy;
         let seed = Seed::new((opts.noise_seed ^ (opts.noise_seed >> 32)) as u32);
-        let tone = ToneCurve::new();
-        for (i, c) in colour.iter().enumerate() {
-            let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
-            let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
-            let vig = 1.0 - opts.vignette * r2 * (0.6 + 0.4 * r2);
-            let lum_noise =
-                (hash3_s(x as i32, y as i32, 7, seed) + hash3_s(x as i32, y as i32, 8, seed) - 1.0)
-                    * 1.7;
-            for (ch, &v) in c.iter().enumerate() {
-                let lin = (v * self.lighting.exposure * vig).max(0.0);
-                let srgb = tone.map(lin);
-                let chroma = (hash3_s(x as i32, y as i32, ch as i32, seed) - 0.5) * 1.2;
-                let n = opts.sensor_noise * (lum_noise + chroma);
-                rgb.push(to_u8(srgb + n));
+        static TONE: std::sync::OnceLock<ToneCurve> = std::sync::OnceLock::new();
+        let tone = TONE.get_or_init(ToneCurve::new);
+        // Row by row: no division per pixel; the hash coordinates are the pixel indices (the
+        // truncated pixel centres).
+        for (py, row) in colour.chunks(w.max(1)).enumerate() {
+            let (yi, y) = (py as i32, py as f32 + 0.5);
+            for (px, c) in row.iter().enumerate() {
+                let (xi, x) = (px as i32, px as f32 + 0.5);
+                let r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2;
+                let vig = 1.0 - opts.vignette * r2 * (0.6 + 0.4 * r2);
+                let lum_noise = (hash3_s(xi, yi, 7, seed) + hash3_s(xi, yi, 8, seed) - 1.0) * 1.7;
+                for (ch, &v) in c.iter().enumerate() {
+                    let lin = (v * self.lighting.exposure * vig).max(0.0);
+                    let srgb = tone.map(lin);
+                    let chroma = (hash3_s(xi, yi, ch as i32, seed) - 0.5) * 1.2;
+                    let n = opts.sensor_noise * (lum_noise + chroma);
+                    rgb.push(to_u8(srgb + n));
+                }
             }
         }
         if let Some(q) = opts.jpeg_quality {
