@@ -2,7 +2,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use goji_core::net::{Subsample, segment};
-use goji_core::weights::Weights;
+use goji_core::weights::{self, Weights};
 use goji_core::{FrameView, HEIGHT, WIDTH};
 use std::hint::black_box;
 
@@ -36,13 +36,21 @@ fn plant_soil_frame() -> Vec<u8> {
 fn bench_segment(c: &mut Criterion) {
     let buf = plant_soil_frame();
     let frame = FrameView::new(&buf, WIDTH, HEIGHT).unwrap();
-    let weights = Weights::colour_rule();
     let mut grey = vec![0u8; WIDTH * HEIGHT];
-    for (name, sub) in [("full", Subsample::Full), ("half", Subsample::Half)] {
-        c.bench_function(&format!("segment_416x208_{name}"), |b| {
+    // The hand-set colour rule has 2 live hidden units (the kernel skips the
+    // other 25); the trained built-in net uses all 27.
+    let nets = [
+        ("", Weights::colour_rule()),
+        ("_builtin", weights::builtin()),
+    ];
+    for ((name, sub), (net, weights)) in [("full", Subsample::Full), ("half", Subsample::Half)]
+        .into_iter()
+        .flat_map(|s| nets.iter().map(move |n| (s, n)))
+    {
+        c.bench_function(&format!("segment_416x208_{name}{net}"), |b| {
             b.iter(|| {
                 segment(
-                    black_box(&weights),
+                    black_box(weights),
                     black_box(&frame),
                     sub,
                     black_box(&mut grey),

@@ -123,24 +123,17 @@ pub fn segment(
     #[cfg(target_arch = "arm")]
     let mut rows = packed::PackedRows::new(&kernel);
     #[cfg(not(target_arch = "arm"))]
-    let mut rows = RowCache::new();
+    let mut rows = wide::WideRows::new(&kernel);
     run_rows(&kernel, &mut rows, frame, sub, grey);
     Ok(())
 }
 
-/// How a kernel computes one output row: [`RowCache`] with `i16` lanes (x86
-/// and other hosts), [`PackedRows`] with packed `u32` words
-/// ([`packed::PackedRows`], the M7).
+/// How a kernel path computes one output row: [`wide::WideRows`] (x86 and
+/// other hosts: 32-lane vectors for `pmaddwd`) or [`packed::PackedRows`]
+/// (the M7: packed `u32` words for `SMLABB`/`SMLATT`).
 trait RowPath {
     /// Grey values of row `y` at columns `0, step, 2·step, …` into `out`.
     fn row(&mut self, kernel: &Kernel, frame: &FrameView, y: usize, step: usize, out: &mut [u8]);
-}
-
-#[cfg_attr(target_arch = "arm", allow(dead_code))]
-impl RowPath for RowCache {
-    fn row(&mut self, kernel: &Kernel, frame: &FrameView, y: usize, step: usize, out: &mut [u8]) {
-        kernel.row(&self.window(frame, y), step, out);
-    }
 }
 
 /// The sampling of [`segment`] (`grey` already cut to the frame's pixels).
@@ -187,11 +180,6 @@ const ROW_BUF: usize = 3 * (MAX_WIDTH + 2) + 1;
 /// Hidden units that [`Kernel`] evaluates, padded to an even count.
 const UNITS: usize = HIDDEN + 1;
 
-/// Pixels [`Kernel`] evaluates together per pass over the weights. On the
-/// M7, 2 pixels × 2 units is what fits its 13 registers (4 accumulators,
-/// 2 weight and 2 input words, pointers); x86-64's 16 SSE registers take 4.
-const GROUP: usize = if cfg!(target_arch = "arm") { 2 } else { 4 };
-
 /// One hidden unit as [`Kernel`] evaluates it.
 #[derive(Clone, Copy)]
 struct Unit {
@@ -199,31 +187,30 @@ struct Unit {
     w: [[i16; ROW_LANES]; 3],
     /// `255·b1 + 2^(drop-1)`: the bias and the index rounding, added once.
     c: i32,
+    /// `b1` itself, for the wide path's bias lane.
+    bias: i16,
     w2: i16,
 }
 
 const ZERO_UNIT: Unit = Unit {
     w: [[0; ROW_LANES]; 3],
     c: 0,
+    bias: 0,
     w2: 0,
 };
 
-/// The net prepared for a frame. Same integers as [`eval`] (the reference),
-/// rearranged for speed; integer sums do not depend on their order, so the
-/// bits are the same (tested per pixel):
-///
-/// - inputs are `i16` lanes read straight from [`RowCache`] rows (no
-///   per-pixel gather), and each unit's dot product is 15 pairs
-///   `a0·b0 + a1·b1` of adjacent `i16` lanes: the shape that LLVM's ARM
-///   backend fuses into one `SMLAD` (two 16-bit MACs) per pair, and x86
-///   into `pmaddwd`;
-/// - the bias and the rounding of the sigmoid index start the accumulator;
-/// - units with a zero output weight are dropped, and units whose input
-///   weights are all zero (a constant activation) are folded into the
-///   output bias.
+/// The net prepared for a frame: the live hidden units, for either kernel
+/// path. Same integers as [`eval`] (the reference), rearranged for speed;
+/// integer sums do not depend on their order, so the bits are the same
+/// (tested per pixel, both paths): units with a zero output weight are
+/// dropped, and units whose input weights are all zero (a constant
+/// activation) are folded into the output bias.
 struct Kernel {
     units: [Unit; UNITS],
-    /// Active units (even; a zero unit pads an odd count).
+    /// Live units.
+    live: usize,
+    /// `live` rounded up to even (a zero unit pads an odd count), for the
+    /// paths that take units in pairs.
     n: usize,
     /// `b2·2^15` plus the constant units' `w2·h`.
     b2: i64,
@@ -257,95 +244,19 @@ impl Kernel {
                 }
             }
             u.c = c;
+            u.bias = bias;
             u.w2 = w2;
             n += 1;
         }
         Kernel {
             units,
+            live: n,
             n: n + n % 2,
             b2,
             drop,
             shift2: weights.shift2,
         }
     }
-
-    /// Grey values of one row at columns `0, step, 2·step, …` into `out`
-    /// (`out.len()` samples), from a 3-row window of converted rows.
-    #[cfg_attr(target_arch = "arm", allow(dead_code))]
-    fn row(&self, rows: &[&[i16; ROW_BUF]; 3], step: usize, out: &mut [u8]) {
-        let n = out.len();
-        let inputs = |x: usize| rows.map(|r| lanes(r, 3 * x));
-        let mut groups = out.chunks_exact_mut(GROUP);
-        for (i, o) in groups.by_ref().enumerate() {
-            let xs = core::array::from_fn(|p| inputs(step * (GROUP * i + p)));
-            o.copy_from_slice(&self.pixels(&xs));
-        }
-        let rest = groups.into_remainder();
-        if rest.is_empty() {
-            return;
-        }
-        let first = n - rest.len();
-        // Lanes past the row's end repeat its last sample.
-        let xs = core::array::from_fn(|p| inputs(step * (first + p).min(n.saturating_sub(1))));
-        let g = self.pixels(&xs);
-        for (o, &v) in rest.iter_mut().zip(&g) {
-            *o = v;
-        }
-    }
-
-    /// `GROUP` pixels at once, two units at a time: each weight pair is
-    /// loaded once for all pixels, each input pair once for both units.
-    #[cfg_attr(target_arch = "arm", allow(dead_code))]
-    #[inline(never)]
-    fn pixels(&self, xs: &[[&[i16; ROW_LANES]; 3]; GROUP]) -> [u8; GROUP] {
-        let mut acc = [self.b2; GROUP];
-        let active = self.units.get(..self.n).unwrap_or(&[]);
-        for [ua, ub] in active.as_chunks::<2>().0 {
-            let mut sa = [ua.c; GROUP];
-            let mut sb = [ub.c; GROUP];
-            for (dy, (wa, wb)) in ua.w.iter().zip(&ub.w).enumerate() {
-                let (wa, wb) = (wa.as_chunks::<2>().0, wb.as_chunks::<2>().0);
-                for (p, x) in xs.iter().enumerate() {
-                    let Some(x) = x.get(dy) else { continue };
-                    let x = x.as_chunks::<2>().0;
-                    let (Some(a), Some(b)) = (sa.get_mut(p), sb.get_mut(p)) else {
-                        continue;
-                    };
-                    *a = a.wrapping_add(dot_pairs(wa, x));
-                    *b = b.wrapping_add(dot_pairs(wb, x));
-                }
-            }
-            for (a, (&s_a, &s_b)) in acc.iter_mut().zip(sa.iter().zip(&sb)) {
-                *a += i64::from(ua.w2) * i64::from(sigmoid(s_a >> self.drop))
-                    + i64::from(ub.w2) * i64::from(sigmoid(s_b >> self.drop));
-            }
-        }
-        acc.map(|a| grey_fast(a, self.shift2))
-    }
-}
-
-/// `Σ a0·b0 + a1·b1` over lane pairs, each pair summed before it joins the
-/// accumulator: the pattern ARM's parallel-DSP pass turns into `SMLAD`.
-/// Cannot overflow: inputs are bytes, so |sum| < 10·32768·255 < 2^27.
-#[inline(always)]
-#[cfg_attr(target_arch = "arm", allow(dead_code))]
-fn dot_pairs(w: &[[i16; 2]], x: &[[i16; 2]]) -> i32 {
-    w.iter().zip(x).fold(0i32, |acc, (&[w0, w1], &[x0, x1])| {
-        let p0 = i32::from(w0).wrapping_mul(i32::from(x0));
-        let p1 = i32::from(w1).wrapping_mul(i32::from(x1));
-        acc.wrapping_add(p0.wrapping_add(p1))
-    })
-}
-
-/// The `ROW_LANES` lanes of a converted row from lane `start` (a zero
-/// vector if out of range, which `RowCache` sizes rule out).
-#[inline(always)]
-#[cfg_attr(target_arch = "arm", allow(dead_code))]
-fn lanes(row: &[i16; ROW_BUF], start: usize) -> &[i16; ROW_LANES] {
-    const ZERO: [i16; ROW_LANES] = [0; ROW_LANES];
-    row.get(start..)
-        .and_then(|s| s.first_chunk::<ROW_LANES>())
-        .unwrap_or(&ZERO)
 }
 
 /// Q15 sigmoid of a table index in steps of `1/(255·2^SIG_STEP_BITS)`.
@@ -355,47 +266,166 @@ fn sigmoid(i: i32) -> i16 {
     SIGMOID_Q15.get(i as usize).copied().unwrap_or(0)
 }
 
-/// The last three frame rows widened to `i16` (see [`ROW_BUF`]), each
-/// converted once however many windows use it: slot `y % 3` holds row `y`.
+/// The host kernel path (x86-64 and anything not ARM); compiled (and tested)
+/// on every target.
 #[cfg_attr(target_arch = "arm", allow(dead_code))]
-struct RowCache {
-    rows: [[i16; ROW_BUF]; 3],
-    held: [usize; 3],
-}
+mod wide {
+    use super::*;
 
-#[cfg_attr(target_arch = "arm", allow(dead_code))]
-impl RowCache {
-    fn new() -> RowCache {
-        RowCache {
-            rows: [[0; ROW_BUF]; 3],
-            held: [usize::MAX; 3],
+    /// Lane of an input vector that carries the sigmoid index's rounding
+    /// offset (a zero lane of the padded layout, so it costs nothing).
+    const ROUND_LANE: usize = BIAS_LANE + 1;
+
+    /// Pixels evaluated together: 6 was fastest on x86-64 (SSE2), where 6
+    /// input vectors plus a weight row nearly fill the 16 registers.
+    const GROUP: usize = 6;
+
+    /// Inputs stay bytes (`u8×i16→i32` dot products over 32 lanes, which
+    /// LLVM turns into `pmaddwd` on x86), gathered per pixel; the bias rides
+    /// in [`BIAS_LANE`] (input 255) and the index rounding `+2^(drop-1)` in
+    /// [`ROUND_LANE`] as `2^k · 2^(drop-1-k)`, exactly.
+    pub(super) struct WideRows {
+        /// Rows of the live units: 27 input weights, `b1`, the rounding weight.
+        w1: [[i16; LANES]; UNITS],
+        /// Input byte for [`ROUND_LANE`].
+        round_input: u8,
+    }
+
+    impl WideRows {
+        pub(super) fn new(kernel: &Kernel) -> WideRows {
+            let drop = kernel.drop;
+            // 2^(drop-1) = 2^k · 2^(drop-1-k), k <= 7 (u8 input), drop-1-k <= 14
+            // (i16 weight): fine for drop <= 22, and shift1 <= 20 gives drop <= 19.
+            let (round_input, round_weight) = match drop.checked_sub(1) {
+                None => (0u8, 0i16),
+                Some(e) => {
+                    let k = e.min(7);
+                    (1u8 << k, 1i16 << (e - k).min(14))
+                }
+            };
+            let mut w1 = [[0i16; LANES]; UNITS];
+            for (row, unit) in w1.iter_mut().zip(&kernel.units) {
+                for (d, &s) in row
+                    .chunks_exact_mut(9)
+                    .zip(&unit.w)
+                    .flat_map(|(d, s)| d.iter_mut().zip(s))
+                {
+                    *d = s;
+                }
+                if let Some(b) = row.get_mut(BIAS_LANE) {
+                    *b = unit.bias;
+                }
+                if let Some(r) = row.get_mut(ROUND_LANE) {
+                    *r = round_weight;
+                }
+            }
+            WideRows { w1, round_input }
+        }
+
+        /// An input vector with the constant lanes set.
+        fn inputs(&self) -> [u8; LANES] {
+            let mut x = [0u8; LANES];
+            if let Some(b) = x.get_mut(BIAS_LANE) {
+                *b = 255;
+            }
+            if let Some(r) = x.get_mut(ROUND_LANE) {
+                *r = self.round_input;
+            }
+            x
+        }
+
+        /// `GROUP` pixels at once: each weight row is loaded once for all,
+        /// and their dependency chains interleave. Not inlined: inlined into
+        /// `row`, LLVM scalarises the input arrays and loses the vector dot
+        /// products.
+        #[inline(never)]
+        fn pixels(&self, kernel: &Kernel, xs: &[[u8; LANES]; GROUP]) -> [u8; GROUP] {
+            let mut acc = [kernel.b2; GROUP];
+            let n = kernel.live.min(UNITS);
+            let rows = self.w1.get(..n).unwrap_or(&[]);
+            for (row, unit) in rows.iter().zip(&kernel.units) {
+                let w2 = i64::from(unit.w2);
+                for (a, x) in acc.iter_mut().zip(xs) {
+                    // |sum| < 2^28 + 2^21: no overflow.
+                    let s = row
+                        .iter()
+                        .zip(x)
+                        .map(|(&w, &b)| i32::from(w) * i32::from(b))
+                        .fold(0i32, i32::wrapping_add);
+                    *a += w2 * i64::from(sigmoid(s >> kernel.drop));
+                }
+            }
+            acc.map(|a| grey_fast(a, kernel.shift2))
+        }
+    }
+
+    impl RowPath for WideRows {
+        fn row(
+            &mut self,
+            kernel: &Kernel,
+            frame: &FrameView,
+            y: usize,
+            step: usize,
+            out: &mut [u8],
+        ) {
+            let rows = window(frame, y);
+            let w = frame.width();
+            let mut x = [self.inputs(); GROUP];
+            let n = out.len();
+            let mut groups = out.chunks_exact_mut(GROUP);
+            for (i, o) in groups.by_ref().enumerate() {
+                for (p, xp) in x.iter_mut().enumerate() {
+                    gather(&rows, step * (GROUP * i + p), w, xp);
+                }
+                o.copy_from_slice(&self.pixels(kernel, &x));
+            }
+            let rest = groups.into_remainder();
+            if rest.is_empty() {
+                return;
+            }
+            let first = n - rest.len();
+            for (p, xp) in x.iter_mut().enumerate() {
+                // Lanes past the row's end repeat its last sample.
+                gather(&rows, step * (first + p).min(n.saturating_sub(1)), w, xp);
+            }
+            let g = self.pixels(kernel, &x);
+            for (o, &v) in rest.iter_mut().zip(&g) {
+                *o = v;
+            }
         }
     }
 
     /// Rows `y-1, y, y+1` with the frame's top and bottom rows replicated.
-    fn window(&mut self, frame: &FrameView, y: usize) -> [&[i16; ROW_BUF]; 3] {
-        let last = frame.height().saturating_sub(1);
-        let ys = [
-            y.saturating_sub(1),
-            y.min(last),
-            y.saturating_add(1).min(last),
-        ];
-        for &r in &ys {
-            let slot = r % 3;
-            if let (Some(buf), Some(held)) = (self.rows.get_mut(slot), self.held.get_mut(slot))
-                && *held != r
-            {
-                convert(frame.row(r), buf);
-                *held = r;
+    fn window<'a>(frame: &FrameView<'a>, y: usize) -> [&'a [u8]; 3] {
+        [
+            frame.row(y.saturating_sub(1)),
+            frame.row(y),
+            frame.row(y.saturating_add(1)),
+        ]
+    }
+
+    /// Fills lanes 0..27 of `x` with pixel `px`'s neighbourhood from a 3-row
+    /// window of a frame `w` pixels wide (same order as [`neighbourhood`]).
+    #[inline(always)]
+    fn gather(rows: &[&[u8]; 3], px: usize, w: usize, x: &mut [u8; LANES]) {
+        if px >= 1 && px + 1 < w {
+            // Interior: each row's three pixels are 9 contiguous bytes.
+            let start = 3 * (px - 1);
+            for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
+                if let Some(src) = row.get(start..start + 9) {
+                    lanes.copy_from_slice(src);
+                }
+            }
+        } else {
+            let cols = [px.saturating_sub(1), px, (px + 1).min(w.saturating_sub(1))];
+            for (lanes, row) in x.chunks_exact_mut(9).zip(rows) {
+                for (pix, &c) in lanes.chunks_exact_mut(3).zip(&cols) {
+                    if let Some(src) = row.get(3 * c..3 * c + 3) {
+                        pix.copy_from_slice(src);
+                    }
+                }
             }
         }
-        let [a, b, c] = &self.rows;
-        let pick = |r: usize| match r % 3 {
-            0 => a,
-            1 => b,
-            _ => c,
-        };
-        ys.map(pick)
     }
 }
 
@@ -412,7 +442,7 @@ mod packed {
     /// Words of one frame row in a pixel's input (its 10 lanes).
     const ROW_PAIRS: usize = ROW_LANES / 2;
 
-    /// The M7's path: the same integers as [`RowCache`] + [`Kernel::pixels`],
+    /// The M7's path: the same integers as [`wide::WideRows`],
     /// with inputs and weights stored as two `i16` lanes per `u32` word, so
     /// each word is one load and its halves feed `SMLABB`/`SMLATT` directly
     /// (LLVM's ARM patterns for `lo·lo` and `hi·hi` of packed halves; from
@@ -420,7 +450,8 @@ mod packed {
     /// start at an odd lane for odd `x`, so each row is kept at both parities:
     /// word `j` of parity `s` holds lanes `2j+s` and `2j+s+1`.
     pub(super) struct PackedRows {
-        /// `[slot][parity][word]`, slot `y % 3` holding row `y` as in [`RowCache`].
+        /// `[slot][parity][word]`, slot `y % 3` holding row `y` (each row
+        /// converted once, however many windows use it).
         rows: [[[u32; ROW_WORDS]; 2]; 3],
         held: [usize; 3],
         /// `[unit][dy][pair]`: [`Unit::w`] packed.
@@ -478,7 +509,8 @@ mod packed {
                 .unwrap_or(&ZERO)
         }
 
-        /// [`Kernel::pixels`] on packed words: `PGROUP` pixels, two units at a time.
+        /// `PGROUP` pixels, two units at a time: each weight word is loaded
+        /// once for both pixels, each input word once for both units.
         #[inline(never)]
         fn pixels(&self, kernel: &Kernel, xs: &[[&[u32; ROW_PAIRS]; 3]; PGROUP]) -> [u8; PGROUP] {
             let mut acc = [kernel.b2; PGROUP];
@@ -550,7 +582,8 @@ mod packed {
         u32::from(lo as u16) | (u32::from(hi as u16) << 16)
     }
 
-    /// `Σ lo(w)·lo(x) + hi(w)·hi(x)` over packed words (see [`dot_pairs`]).
+    /// `Σ lo(w)·lo(x) + hi(w)·hi(x)` over packed words. Cannot overflow:
+    /// inputs are bytes, so |sum| < 10·32768·255 < 2^27.
     #[inline(always)]
     fn dot_words(w: &[u32; ROW_PAIRS], x: &[u32; ROW_PAIRS]) -> i32 {
         w.iter().zip(x).fold(0i32, |acc, (&w, &x)| {
@@ -560,7 +593,10 @@ mod packed {
         })
     }
 
-    /// [`convert`] into both parities of packed words.
+    /// Widens an RGB row (first pixel, the row, last pixel: border pixels
+    /// need no special case) into both parities of packed words. Words past
+    /// it keep what they held (zero or bytes of an earlier row): only
+    /// zero-weight lanes read them.
     fn convert_packed(row: &[u8], buf: &mut [[u32; ROW_WORDS]; 2]) {
         let edge_l = row.get(..3).unwrap_or(&[]);
         let edge_r = row.get(row.len().saturating_sub(3)..).unwrap_or(&[]);
@@ -578,19 +614,6 @@ mod packed {
                 *word = lo | (hi << 16);
             }
         }
-    }
-}
-
-/// Widens an RGB row into `buf`: first pixel, the row, last pixel. The
-/// lanes after it keep what they held (zero or bytes of an earlier row):
-/// only the zero-weight lane reads them.
-#[cfg_attr(target_arch = "arm", allow(dead_code))]
-fn convert(row: &[u8], buf: &mut [i16; ROW_BUF]) {
-    let edge_l = row.get(..3).unwrap_or(&[]);
-    let edge_r = row.get(row.len().saturating_sub(3)..).unwrap_or(&[]);
-    let src = edge_l.iter().chain(row).chain(edge_r);
-    for (d, &s) in buf.iter_mut().zip(src) {
-        *d = i16::from(s);
     }
 }
 
@@ -1107,7 +1130,13 @@ mod tests {
         let kernel = Kernel::new(net);
         let n = frame.geometry().pixels();
         let mut wide = vec![0u8; n];
-        run_rows(&kernel, &mut RowCache::new(), frame, sub, &mut wide);
+        run_rows(
+            &kernel,
+            &mut wide::WideRows::new(&kernel),
+            frame,
+            sub,
+            &mut wide,
+        );
         let mut packed = vec![0u8; n];
         let mut rows = packed::PackedRows::new(&kernel);
         run_rows(&kernel, &mut rows, frame, sub, &mut packed);

@@ -5,6 +5,7 @@
 //!
 //! Expects a sibling module `scene` at the crate root.
 
+use goji_core::ga::{EarlyStop, GaConfig};
 use goji_core::net::Subsample;
 use goji_core::pipeline::{Detection, DetectorConfig, Workspace};
 use goji_core::rng::SplitMix64;
@@ -18,18 +19,29 @@ pub fn weights() -> Weights {
 }
 
 /// The configurations every frame runs with: the project's default
-/// pipeline, and the same with the stride-2 net (a quarter of the net's
-/// work; each sample fills its 2×2 block).
-pub const CONFIGS: [(&str, DetectorConfig); 2] = [
+/// pipeline (`full`); the same with the stride-2 net (`half`: a quarter of
+/// the net's work, each sample fills its 2×2 block); and `fast`, the
+/// stride-2 net plus the GA's suggested early stop (30 generations without
+/// a 0.1 % IoU gain), the cheapest configuration for a board.
+pub const CONFIGS: [(&str, DetectorConfig); 3] = [
     ("full", DetectorConfig::DEFAULT),
+    ("half", HALF),
     (
-        "half",
+        "fast",
         DetectorConfig {
-            subsample: Subsample::Half,
-            ..DetectorConfig::DEFAULT
+            ga: GaConfig {
+                early_stop: Some(EarlyStop::SUGGESTED),
+                ..HALF.ga
+            },
+            ..HALF
         },
     ),
 ];
+
+const HALF: DetectorConfig = DetectorConfig {
+    subsample: Subsample::Half,
+    ..DetectorConfig::DEFAULT
+};
 
 /// Runs the detector on the tightly packed 416×208 RGB frame `rgb`, which is
 /// example frame `index` (the index picks the GA seed).
