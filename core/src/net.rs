@@ -37,17 +37,31 @@
 //!
 //! # Speed and memory
 //!
-//! On the development host (x86-64, default target, one core) a 416×208
-//! frame takes about 4.4 ms with [`Subsample::Full`] and 1.1 ms with
-//! [`Subsample::Half`] (best of repeated runs; `cargo bench -p goji-core
-//! --bench net` reports more on a busy machine). `-C target-cpu=x86-64-v3`
-//! is slower (≈5.7 ms): LLVM then widens the dot products to `i32` lanes,
-//! halving what each `vpmaddwd` does. [`segment`] uses about 2.6 KB of
-//! stack (a copy of the weights, one row of Half samples, six input
-//! vectors) and no other memory.
+//! [`segment`] first drops hidden units that cannot matter (a zero output
+//! weight) and folds constant ones (all input weights zero) into the output
+//! bias, then runs one of two kernel paths over the live units, chosen by
+//! target and both tested against [`classify`] on every host:
 //!
-//! The trained weights do not exist yet: the tests use [`Weights::colour_rule`]
-//! (hand-set) and random nets built in the tests.
+//! - *wide* (x86-64 and other non-ARM targets): per pixel a 32-lane byte
+//!   vector, `u8×i16→i32` dot products that LLVM turns into `pmaddwd`, six
+//!   pixels per pass over the weights; about 2.6 KB of stack.
+//!   Host instructions per 416×208 frame (callgrind, `cargo bench -p
+//!   goji-core --bench net`): 76.1 M full / 19.6 M half with the built-in
+//!   net (27 live units; 75.2 M / 19.4 M before unit skipping), 14.6 M full
+//!   with the 2-unit colour rule. `-C target-cpu=x86-64-v3` is slower: LLVM
+//!   then widens the dot products to `i32` lanes.
+//! - *packed* (the Cortex-M7): inputs and weights as two `i16` lanes per
+//!   `u32` word, so each word is one load and its halves feed
+//!   `SMLABB`/`SMLATT`; rows converted once per frame row (no per-pixel
+//!   gather), two units × two pixels per pass. About 39 KB of stack (each
+//!   of the 3 window rows at both lane parities, for `MAX_WIDTH`). On the
+//!   M7 (QEMU instruction count, built-in net) 205 M instructions per
+//!   full frame and 57 M half, against 312 M and 79 M for the wide path
+//!   there. Safe Rust cannot reach `SMLAD` (two MACs per instruction):
+//!   LLVM's ARM parallel-DSP pass only pairs single-use `i16` loads, at
+//!   most 16 per basic block, which rules out sharing loaded weights
+//!   across pixels; the inline-asm measurement is in
+//!   `firmware-example/src/stages.rs`.
 
 use crate::weights::{BIAS_LANE, HIDDEN, INPUTS, LANES, Weights};
 use crate::{Error, FrameView, MAX_WIDTH};
