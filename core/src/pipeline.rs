@@ -118,6 +118,83 @@ pub struct StageStats {
     pub cluttered: bool,
 }
 
+/// Cheap integer evidence about one fit, gathered after the GA and the
+/// polish without extra passes over the image: what [`confidence`] weighs.
+/// Kept in the [`Detection`] so host tools can re-fit the weighing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Evidence {
+    /// Best IoU ×65536.
+    pub fit_q16: u32,
+    /// Soil after noise removal, share of the frame ×65536.
+    pub soil_q16: u32,
+    /// Otsu's η ×65536 (net output separation).
+    pub separability_q16: u32,
+    /// Otsu's valley depth ×65536 (0 = empty valley).
+    pub valley_q16: u32,
+    /// Chord widths, top to bottom (Q6 px).
+    pub chords_q6: [i32; 4],
+    /// How much the chords shrink going down (a corridor widens towards the
+    /// camera): sum of the drops (Q6 px).
+    pub narrowing_q6: u32,
+    /// Midline kink |I − 2J + K| + |J − 2K + L| (Q6 px): a straight row in
+    /// perspective gives a straight midline.
+    pub kink_q6: u32,
+    /// Vertices within a pixel of the left or right image border: their
+    /// true position may lie outside the image.
+    pub clipped: u8,
+    /// IoU gained by the polish (×65536): a large gain says the GA had not
+    /// converged.
+    pub polish_gain_q16: u32,
+}
+
+impl Evidence {
+    /// Gathers the evidence of an octagon fit.
+    fn of_fit(
+        oct: &Octagon,
+        line: &NavLine,
+        fit_q16: u32,
+        ga_fit_q16: u32,
+        soil_q16: u32,
+        otsu: &Otsu,
+        width: usize,
+    ) -> Evidence {
+        let x = &oct.x;
+        let chord = |l: usize, r: usize| match (x.get(l), x.get(r)) {
+            (Some(l), Some(r)) => r.saturating_sub(*l),
+            _ => 0,
+        };
+        let chords_q6 = [chord(0, 1), chord(7, 2), chord(6, 3), chord(5, 4)];
+        let narrowing_q6 = chords_q6
+            .windows(2)
+            .map(|w| match w {
+                [a, b] => a.saturating_sub(*b).max(0).unsigned_abs(),
+                _ => 0,
+            })
+            .fold(0u32, u32::saturating_add);
+        let c = line.cols_q6.map(i64::from);
+        let kink = |a: i64, b: i64, d: i64| (a - 2 * b + d).unsigned_abs();
+        let kink_q6 = kink(c[0], c[1], c[2])
+            .saturating_add(kink(c[1], c[2], c[3]))
+            .min(u64::from(u32::MAX)) as u32;
+        let hi = (width as i32 - 1).saturating_mul(crate::octagon::ONE_PX);
+        let clipped = x
+            .iter()
+            .filter(|&&v| v <= crate::octagon::ONE_PX || v >= hi - crate::octagon::ONE_PX)
+            .count() as u8;
+        Evidence {
+            fit_q16,
+            soil_q16,
+            separability_q16: otsu.separability_q16,
+            valley_q16: otsu.valley_q16,
+            chords_q6,
+            narrowing_q6,
+            kink_q6,
+            clipped,
+            polish_gain_q16: fit_q16.saturating_sub(ga_fit_q16),
+        }
+    }
+}
+
 /// One frame's result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Detection {
@@ -132,6 +209,9 @@ pub struct Detection {
     pub generations: u16,
     pub evaluations: u32,
     pub stats: StageStats,
+    /// What the confidence was computed from (all zero for frames the
+    /// early gates stopped).
+    pub evidence: Evidence,
 }
 
 impl Detection {
@@ -332,10 +412,17 @@ impl Workspace {
                 generations: 0,
                 evaluations: 0,
                 stats,
+                evidence: Evidence {
+                    soil_q16: soil_q16.min(1 << 16) as u32,
+                    separability_q16: stats.otsu.separability_q16,
+                    valley_q16: stats.otsu.valley_q16,
+                    ..Evidence::default()
+                },
             });
         }
         self.index.build(&self.soil);
         let mut result = self.ga.run(&cfg.ga, &self.index, rng, warm, observer)?;
+        let ga_fit_q16 = result.fitness.q16();
         if let Some(rc) = &cfg.refine {
             let r = refine(&self.index, &result.best, result.fitness, cfg.ga.min_q6, rc);
             result.best = r.best;
@@ -351,7 +438,16 @@ impl Workspace {
         } else {
             None
         };
-        let confidence = confidence(fit_q16, cfg.min_fitness_q16, no_line.is_none());
+        let evidence = Evidence::of_fit(
+            &result.best,
+            &line,
+            fit_q16,
+            ga_fit_q16,
+            soil_q16.min(1 << 16) as u32,
+            &stats.otsu,
+            geometry.width(),
+        );
+        let confidence = confidence(&evidence, cfg.min_fitness_q16, no_line.is_none());
         let no_line = match no_line {
             None if confidence < cfg.min_confidence => Some(NoLine::PoorFit),
             other => other,
@@ -365,6 +461,7 @@ impl Workspace {
             generations: result.generations,
             evaluations: result.evaluations,
             stats,
+            evidence,
         })
     }
 
@@ -410,7 +507,8 @@ fn is_corridor(oct: &Octagon, geometry: crate::Geometry) -> bool {
 
 /// Maps fitness above the acceptance floor linearly onto 1..=255; 0 when a
 /// gate failed.
-fn confidence(fit_q16: u32, floor_q16: u32, gates_ok: bool) -> u8 {
+fn confidence(e: &Evidence, floor_q16: u32, gates_ok: bool) -> u8 {
+    let fit_q16 = e.fit_q16;
     if !gates_ok || fit_q16 < floor_q16 {
         return 0;
     }

@@ -29,6 +29,10 @@ pub struct Args {
     /// Override the closing-disk radius of every config (experiments; the paper's is 8).
     #[arg(long)]
     pub closing_radius: Option<u8>,
+    /// Write each frame's confidence evidence and line errors here (CSV, last config), for
+    /// re-fitting the confidence.
+    #[arg(long)]
+    pub evidence_csv: Option<PathBuf>,
 }
 
 fn pct(v: f64) -> String {
@@ -141,6 +145,17 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         reports.push((*name, r));
     }
     bar.finish_and_clear();
+    if let (Some(p), Some((_, r))) = (&a.evidence_csv, reports.last()) {
+        let rows: Vec<_> = r
+            .images
+            .iter()
+            .map(|i| (i.name.clone(), i.sample(), i.no_line, i.evidence))
+            .collect();
+        goji_sim::tools::write_atomic(
+            p,
+            goji_sim::tools::calibration::evidence_csv(&rows).as_bytes(),
+        )?;
+    }
     if a.json {
         let text = match reports.as_slice() {
             [(_, r)] => serde_json::to_string(r),
@@ -166,6 +181,12 @@ pub fn run(a: Args) -> Result<(), ToolError> {
                 .map_or_else(|| "built-in".to_string(), |p| p.display().to_string())
         );
         table(&reports);
+        for (name, r) in &reports {
+            print!(
+                "{name}: {}",
+                goji_sim::tools::calibration::table(&r.calibration)
+            );
+        }
     }
     Ok(())
 }

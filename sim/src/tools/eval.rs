@@ -45,6 +45,14 @@ pub struct ImageResult {
     pub offset_err_px: Option<f64>,
     /// The detector trusts its line.
     pub confident: bool,
+    /// The detector's confidence, 0–255.
+    pub confidence: u8,
+    /// Why there is no line (not in the JSON).
+    #[serde(skip)]
+    pub no_line: Option<goji_core::NoLine>,
+    /// What the confidence was computed from (not in the JSON; `--evidence-csv`).
+    #[serde(skip)]
+    pub evidence: goji_core::pipeline::Evidence,
 }
 
 /// Means over the images (angle and offset over those that have them).
@@ -98,6 +106,8 @@ pub struct EvalReport {
     pub median: Medians,
     /// Median stage times.
     pub timing_ns: Timing,
+    /// Confidence against the real line error.
+    pub calibration: super::calibration::Calibration,
 }
 
 /// Least-squares `x = a·row + b` through `points` (row, col); `None` with fewer than two distinct
@@ -283,6 +293,9 @@ pub fn evaluate(
             angle_err_deg: errs.map(|e| e.0),
             offset_err_px: errs.map(|e| e.1),
             confident: d.is_confident(),
+            confidence: d.confidence,
+            no_line: d.no_line,
+            evidence: d.evidence,
         });
         progress();
     }
@@ -308,8 +321,23 @@ pub fn evaluate(
             fit: t_fit,
             total: t_total,
         },
+        calibration: super::calibration::calibrate(
+            &images.iter().map(ImageResult::sample).collect::<Vec<_>>(),
+            cfg.min_confidence,
+        ),
         images,
     })
+}
+
+impl ImageResult {
+    /// The calibration's view of this frame.
+    pub fn sample(&self) -> super::calibration::Sample {
+        super::calibration::Sample {
+            confidence: self.confidence,
+            confident: self.confident,
+            errors: self.angle_err_deg.zip(self.offset_err_px),
+        }
+    }
 }
 
 /// Builds the fixed-point net the tools use: a blob file if given, else the built-in weights.

@@ -5,6 +5,7 @@
 //! Every error names the file it concerns, so a grower with a folder of hand-labelled photos can
 //! find the one that is broken.
 
+pub mod calibration;
 pub mod detect;
 pub mod eval;
 pub mod images;
