@@ -52,8 +52,8 @@ pub struct LoopConfig {
     pub control: ControlParams,
     /// Along-row start of the body origin (m).
     pub start_x: f32,
-    /// Share of net-plant pixels (grey ≥ 128) in the lower two thirds of the frame below which
-    /// the frame looks past the row's end.
+    /// Share of net-plant pixels (grey ≥ 128) in the frame below which the frame looks past the
+    /// row's end.
     pub row_end_share: f32,
     /// Consecutive such frames that make a row end.
     pub row_end_frames: u32,
@@ -145,7 +145,8 @@ pub struct FrameRecord {
     pub truth: Vec<LinePoint>,
     /// Mean |detected − true| column over visible points (px), for confident frames.
     pub line_error_px: Option<f32>,
-    /// Net-plant share in the lower two thirds (row-end cue).
+    /// Net-plant share of the frame (row-end cue; the name is from when it was the lower two
+    /// thirds).
     pub lower_plant_share: f32,
     /// Wall time of the render (s).
     pub render_s: f32,
@@ -239,10 +240,12 @@ pub fn row_errors(garden: &Garden, pose: &RobotPose) -> (f32, f32) {
     ((p.y - c.y) * h.cos(), wrap(pose.yaw - h))
 }
 
-/// Share of pixels whose net output says plant (grey ≥ 128) in the lower two thirds.
-fn lower_plant_share(grey: &[u8], width: usize, height: usize) -> f32 {
-    let from = (height / 3) * width;
-    let lower = grey.get(from..).unwrap_or(&[]);
+/// Share of pixels whose net output says plant (grey ≥ 128) in the whole frame. With the wide,
+/// steep camera the lower rows see mostly corridor soil even mid-row (a share of 0.00–0.05
+/// there, which made a gap look like the row's end); the shrubs beside and ahead fill the upper
+/// part (about 0.2 of the frame mid-row, under 0.02 once the last plants leave the view).
+fn plant_share(grey: &[u8], width: usize, height: usize) -> f32 {
+    let lower = grey.get(..width * height).unwrap_or(grey);
     if lower.is_empty() {
         return 0.0;
     }
@@ -347,7 +350,7 @@ pub fn run(
             let det = ws
                 .detect(weights, &view, &cfg.detector, &mut ga_rng, warm.as_ref())
                 .map_err(|e| SimError::spec("detector", e.to_string()))?;
-            let share = lower_plant_share(ws.grey(), frame.width, frame.height);
+            let share = plant_share(ws.grey(), frame.width, frame.height);
             let t2 = Instant::now();
             render_s += (t1 - t0).as_secs_f64();
             detect_s += (t2 - t1).as_secs_f64();
@@ -355,7 +358,15 @@ pub fn run(
             let level = robot.camera_in_level_frame(pose.pitch, pose.roll)?;
             let gl = det
                 .is_confident()
-                .then(|| crate::control::ground_line(&det.line, &level))
+                .then(|| {
+                    let inside = crate::control::unclipped_points(&det.octagon, frame.width);
+                    crate::control::ground_line_flagged(
+                        &det.line,
+                        [true; 4],
+                        inside.map(|i| !i),
+                        &level,
+                    )
+                })
                 .flatten();
             warm = det.is_confident().then_some(det.octagon);
             row_end_run = if share < cfg.row_end_share {

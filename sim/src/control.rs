@@ -16,7 +16,7 @@ use crate::camera::Camera;
 use crate::error::{SimError, check_range};
 use crate::robot::Command;
 use goji_core::line::NavLine;
-use goji_core::octagon::ONE_PX;
+use goji_core::octagon::{ONE_PX, Octagon};
 
 /// A straight ground line in the robot's level frame, from one detection.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,6 +29,10 @@ pub struct GroundLine {
     pub points: usize,
     /// Nearest and farthest ground distance of the points used (m).
     pub range: (f32, f32),
+    /// The ground points (x, y) themselves (robot level frame); the first `points` are used.
+    pub pts: [(f32, f32); 4],
+    /// Whether each of those points came from a chord clipped by the image border.
+    pub clipped: [bool; 4],
 }
 
 impl GroundLine {
@@ -46,13 +50,48 @@ impl GroundLine {
 /// Ground distance beyond which image points are too foreshortened to trust (m).
 pub const MAX_RANGE: f32 = 8.0;
 
-/// Projects the detector's line I–J–K–L onto the ground plane z = 0 of `camera` (the camera in
-/// the robot's level frame) and fits y = y0 + slope·x by least squares through the points that
-/// land between 0.2 m and [`MAX_RANGE`] ahead. None when fewer than two do.
-pub fn ground_line(line: &NavLine, camera: &Camera) -> Option<GroundLine> {
+/// Which of the line's points I, J, K, L carry lateral information: a chord midpoint whose left
+/// or right octagon vertex lies on the image border (the GA clamps parameters there) only says
+/// where the border is, not where the soil ends, and would pull the line toward the image
+/// centre. With the wide camera the bottom chord is nearly always clipped.
+pub fn unclipped_points(oct: &Octagon, width: usize) -> [bool; 4] {
+    let hi = (width.max(1) as i32 - 1) * ONE_PX;
+    let inside = |k: usize| {
+        oct.x
+            .get(k)
+            .is_some_and(|&v| v >= ONE_PX && v <= hi - ONE_PX)
+    };
+    // Chord pairs of I, J, K, L (see goji_core::line): (x1,x2), (x8,x3), (x7,x4), (x6,x5).
+    [(0, 1), (7, 2), (6, 3), (5, 4)].map(|(a, b)| inside(a) && inside(b))
+}
+
+/// Projects the points of the detector's line I–J–K–L marked in `use_point` onto the ground
+/// plane z = 0 of `camera` (the camera in the robot's level frame) and fits y = y0 + slope·x by
+/// least squares through those that land between 0.2 m and [`MAX_RANGE`] ahead. None when
+/// fewer than two do.
+pub fn ground_line(line: &NavLine, use_point: [bool; 4], camera: &Camera) -> Option<GroundLine> {
+    ground_line_flagged(line, use_point, [false; 4], camera)
+}
+
+/// [`ground_line`] that also records which points came from clipped chords (see
+/// [`unclipped_points`]), for the controller to weight them.
+pub fn ground_line_flagged(
+    line: &NavLine,
+    use_point: [bool; 4],
+    clipped: [bool; 4],
+    camera: &Camera,
+) -> Option<GroundLine> {
     let mut pts = [(0.0f32, 0.0f32); 4];
+    let mut flags = [false; 4];
     let mut n = 0;
-    for (&row, &col) in line.rows.iter().zip(&line.cols_q6) {
+    for (((&row, &col), _), clip) in line
+        .rows
+        .iter()
+        .zip(&line.cols_q6)
+        .zip(use_point)
+        .zip(clipped)
+        .filter(|((_, u), _)| *u)
+    {
         // Detector columns are pixel indices (centre of pixel x at x); the camera's are continuous.
         let u = col as f32 / ONE_PX as f32 + 0.5;
         let v = f32::from(row) + 0.5;
@@ -62,6 +101,9 @@ pub fn ground_line(line: &NavLine, camera: &Camera) -> Option<GroundLine> {
             && let Some(slot) = pts.get_mut(n)
         {
             *slot = (g.x, g.y);
+            if let Some(f) = flags.get_mut(n) {
+                *f = clip;
+            }
             n += 1;
         }
     }
@@ -82,11 +124,17 @@ pub fn ground_line(line: &NavLine, camera: &Camera) -> Option<GroundLine> {
     let (lo, hi) = pts
         .iter()
         .fold((f32::MAX, f32::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let mut all = [(0.0f32, 0.0f32); 4];
+    for (a, p) in all.iter_mut().zip(pts) {
+        *a = *p;
+    }
     Some(GroundLine {
         y0: my - slope * mx,
         slope,
         points: n,
         range: (lo, hi),
+        pts: all,
+        clipped: flags,
     })
 }
 
@@ -97,14 +145,21 @@ pub struct ControlParams {
     pub look_ahead: f32,
     /// Smallest look-ahead (m).
     pub look_ahead_min: f32,
-    /// Filter gain for the offset (0..1; 1 = take each measurement as is).
-    pub gain_offset: f32,
-    /// Filter gain for the heading.
-    pub gain_heading: f32,
-    /// Innovation gate: offset jump (m) beyond which a measurement is dropped.
+    /// Ground points captured within this much driving (m) make the row estimate.
+    pub window: f32,
+    /// Lateral noise of one ground point at zero range (m).
+    pub sigma_near: f32,
+    /// Growth of that noise per metre of range (m/m): one pixel covers more ground farther out.
+    pub sigma_per_m: f32,
+    /// Weight factor of points from clipped chords (0 = ignore them). They sit at the image
+    /// centre and so say "the row is where the robot is": a strong, biased anchor.
+    pub clipped_weight: f32,
+    /// Prior spread of the row's curvature (1/m): keeps the quadratic term small unless the
+    /// points insist.
+    pub curvature_prior: f32,
+    /// Innovation gate: a point farther than this (m) plus three of its sigmas from the estimate
+    /// is dropped.
     pub gate_offset: f32,
-    /// Innovation gate: heading jump (rad).
-    pub gate_heading: f32,
     /// Distance driven on the stored line after the last good measurement (m).
     pub hold_distance: f32,
     /// Further distance driven slowly before stopping (m).
@@ -113,8 +168,14 @@ pub struct ControlParams {
     pub slow_factor: f32,
     /// Yaw-rate limit of the command (rad/s).
     pub max_yaw_rate: f32,
-    /// Consecutive dropped measurements after which the gate reopens (the line really moved).
+    /// Consecutive wholly dropped measurements after which the estimate restarts from the new
+    /// points (the line really moved).
     pub gate_reset: u32,
+    /// Distance from where the row-end cue fires to where the robot should stand (m): the cue
+    /// fires when the last plants leave the wide view, about 0.7 m before the row's end.
+    pub row_end_run_on: f32,
+    /// Deceleration the platform manages when braking (m/s²), to stop at that point.
+    pub brake_decel: f32,
 }
 
 impl Default for ControlParams {
@@ -122,15 +183,19 @@ impl Default for ControlParams {
         ControlParams {
             look_ahead: 1.6,
             look_ahead_min: 0.9,
-            gain_offset: 0.35,
-            gain_heading: 0.35,
+            window: 4.0,
+            sigma_near: 0.05,
+            sigma_per_m: 0.03,
+            clipped_weight: 1.0,
+            curvature_prior: 0.03,
             gate_offset: 0.15,
-            gate_heading: 0.15,
             hold_distance: 0.6,
             slow_distance: 0.8,
             slow_factor: 0.4,
             max_yaw_rate: 0.6,
             gate_reset: 4,
+            row_end_run_on: 0.7,
+            brake_decel: 0.8,
         }
     }
 }
@@ -140,14 +205,18 @@ impl ControlParams {
     pub fn validate(&self) -> Result<(), SimError> {
         check_range("control.look_ahead", self.look_ahead, 0.2, 10.0)?;
         check_range("control.look_ahead_min", self.look_ahead_min, 0.1, 10.0)?;
-        check_range("control.gain_offset", self.gain_offset, 0.01, 1.0)?;
-        check_range("control.gain_heading", self.gain_heading, 0.01, 1.0)?;
+        check_range("control.window", self.window, 0.1, 50.0)?;
+        check_range("control.sigma_near", self.sigma_near, 0.001, 1.0)?;
+        check_range("control.sigma_per_m", self.sigma_per_m, 0.0, 1.0)?;
+        check_range("control.clipped_weight", self.clipped_weight, 0.0, 1.0)?;
+        check_range("control.curvature_prior", self.curvature_prior, 1e-4, 1.0)?;
         check_range("control.gate_offset", self.gate_offset, 0.01, 2.0)?;
-        check_range("control.gate_heading", self.gate_heading, 0.01, 2.0)?;
         check_range("control.hold_distance", self.hold_distance, 0.0, 10.0)?;
         check_range("control.slow_distance", self.slow_distance, 0.0, 10.0)?;
         check_range("control.slow_factor", self.slow_factor, 0.05, 1.0)?;
-        check_range("control.max_yaw_rate", self.max_yaw_rate, 0.05, 5.0)
+        check_range("control.max_yaw_rate", self.max_yaw_rate, 0.05, 5.0)?;
+        check_range("control.row_end_run_on", self.row_end_run_on, 0.0, 5.0)?;
+        check_range("control.brake_decel", self.brake_decel, 0.05, 10.0)
     }
 }
 
@@ -193,45 +262,134 @@ pub enum Gate {
     RowEnd,
 }
 
-/// A line in the odometry frame: a point and a heading.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct OdoLine {
-    px: f32,
-    py: f32,
-    theta: f32,
-}
-
 fn wrap(a: f32) -> f32 {
     let t = std::f32::consts::TAU;
     (a + std::f32::consts::PI).rem_euclid(t) - std::f32::consts::PI
 }
 
-impl OdoLine {
-    fn from_measurement(g: &GroundLine, at: Odometry) -> OdoLine {
-        let (s, c) = at.yaw.sin_cos();
-        OdoLine {
-            px: at.x - s * g.y0,
-            py: at.y + c * g.y0,
-            theta: wrap(at.yaw + g.slope.atan()),
+/// A planar pose used as a local frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Frame2 {
+    x: f32,
+    y: f32,
+    yaw: f32,
+}
+
+impl Frame2 {
+    fn of(o: Odometry) -> Frame2 {
+        Frame2 {
+            x: o.x,
+            y: o.y,
+            yaw: o.yaw,
         }
     }
 
-    /// (offset, heading) of a robot at `at` relative to this line.
-    fn errors(&self, at: Odometry) -> (f32, f32) {
-        let (s, c) = self.theta.sin_cos();
-        let e = c * (at.y - self.py) - s * (at.x - self.px);
-        (e, wrap(at.yaw - self.theta))
+    /// A point given in this frame, in the odometry frame.
+    fn lift(&self, p: (f32, f32)) -> (f32, f32) {
+        let (s, c) = self.yaw.sin_cos();
+        (self.x + c * p.0 - s * p.1, self.y + s * p.0 + c * p.1)
     }
 
-    fn from_errors(at: Odometry, e: f32, psi: f32) -> OdoLine {
-        let theta = wrap(at.yaw - psi);
-        let (s, c) = theta.sin_cos();
-        OdoLine {
-            px: at.x + s * e,
-            py: at.y - c * e,
-            theta,
+    /// An odometry-frame point in this frame.
+    fn local(&self, p: (f32, f32)) -> (f32, f32) {
+        let (s, c) = self.yaw.sin_cos();
+        let (dx, dy) = (p.0 - self.x, p.1 - self.y);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+}
+
+/// The row estimate: y = a + b·x + c·x² in the local frame `at` (the robot's pose when it was
+/// fitted).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RowFit {
+    at: Frame2,
+    a: f32,
+    b: f32,
+    c: f32,
+}
+
+impl RowFit {
+    fn y(&self, x: f32) -> f32 {
+        self.a + self.b * x + self.c * x * x
+    }
+
+    /// Lateral residual of an odometry-frame point against the curve (m, + = left of it).
+    fn residual(&self, p: (f32, f32)) -> f32 {
+        let (x, y) = self.at.local(p);
+        y - self.y(x)
+    }
+
+    /// (offset, heading) of a robot at `now` relative to the curve (m and rad, + = left).
+    fn errors(&self, now: Odometry) -> (f32, f32) {
+        let (x, y) = self.at.local((now.x, now.y));
+        let slope = self.b + 2.0 * self.c * x;
+        let e = (y - self.y(x)) / (1.0 + slope * slope).sqrt();
+        (e, wrap(now.yaw - self.at.yaw - slope.atan()))
+    }
+}
+
+/// One ground point in the odometry frame, with its weight and when (odometry distance) it was
+/// seen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OdoPoint {
+    x: f32,
+    y: f32,
+    w: f32,
+    seen_at: f32,
+}
+
+/// Weighted least squares for y = a + b·x + c·x² with a zero-mean prior on c (spread
+/// `c_sigma`), in the frame `at`. None without two distinct abscissae.
+fn fit_row(points: &[OdoPoint], at: Frame2, c_sigma: f32) -> Option<RowFit> {
+    // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
+    let mut m = [[0.0f64; 3]; 3];
+    let mut v = [0.0f64; 3];
+    let mut xs = (f32::MAX, f32::MIN);
+    for p in points {
+        let (x, y) = at.local((p.x, p.y));
+        xs = (xs.0.min(x), xs.1.max(x));
+        let basis = [1.0, f64::from(x), f64::from(x) * f64::from(x)];
+        let w = f64::from(p.w);
+        for (i, bi) in basis.iter().enumerate() {
+            for (j, bj) in basis.iter().enumerate() {
+                m[i][j] += w * bi * bj;
+            }
+            v[i] += w * bi * f64::from(y);
         }
     }
+    if xs.1 - xs.0 < 0.3 {
+        return None;
+    }
+    m[2][2] += 1.0 / f64::from(c_sigma * c_sigma);
+    let [a, b, c] = solve3(m, v)?;
+    Some(RowFit {
+        at,
+        a: a as f32,
+        b: b as f32,
+        c: c as f32,
+    })
+}
+
+/// Solves a 3×3 symmetric system by Cramer's rule; None when singular.
+fn solve3(m: [[f64; 3]; 3], v: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(&m);
+    if !d.is_finite() || d.abs() < 1e-12 {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut mk = m;
+        for (row, vi) in mk.iter_mut().zip(v) {
+            row[k] = vi;
+        }
+        *o = det(&mk) / d;
+    }
+    Some(out)
 }
 
 /// The controller's state.
@@ -241,10 +399,13 @@ pub struct Controller {
     pub params: ControlParams,
     /// Cruise speed (m/s).
     pub cruise: f32,
-    line: Option<OdoLine>,
+    points: Vec<OdoPoint>,
+    fit: Option<RowFit>,
     last_good: f32,
     gate: Gate,
     dropped: u32,
+    /// Odometry distance at which the row-end cue arrived.
+    row_end_at: Option<f32>,
 }
 
 impl Controller {
@@ -255,10 +416,12 @@ impl Controller {
         Ok(Controller {
             params,
             cruise,
-            line: None,
+            points: Vec::new(),
+            fit: None,
             last_good: 0.0,
             gate: Gate::Waiting,
             dropped: 0,
+            row_end_at: None,
         })
     }
 
@@ -267,53 +430,94 @@ impl Controller {
         self.gate
     }
 
-    /// The filtered (offset, heading) of the robot at `now` relative to the stored line.
+    /// The estimated (offset, heading) of the robot at `now` relative to the row centre.
     pub fn errors(&self, now: Odometry) -> Option<(f32, f32)> {
-        self.line.map(|l| l.errors(now))
+        self.fit.map(|f| f.errors(now))
+    }
+
+    /// The estimate's curvature (1/m, + = bends left).
+    pub fn curvature(&self) -> Option<f32> {
+        self.fit.map(|f| 2.0 * f.c)
     }
 
     /// Takes one measurement captured at odometry pose `at`, arriving when the robot is at `now`.
-    /// Returns false when the innovation gate dropped it.
+    ///
+    /// The measurement's ground points join those of the last `window` metres in the odometry
+    /// frame, each weighted by its range-dependent noise, and the row is refitted as a gentle
+    /// quadratic around `now`: many frames' points average the detector's frame-to-frame jitter
+    /// away, which no single frame can. Points far off the current estimate are dropped (the
+    /// innovation gate); when a whole frame is dropped `gate_reset` times running, the estimate
+    /// restarts from the new points. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
-        match m {
+        let g = match m {
             Measurement::RowEnd => {
-                self.gate = Gate::RowEnd;
-                true
-            }
-            Measurement::NoLine => true,
-            Measurement::Line(g) => {
-                if self.gate == Gate::RowEnd {
-                    return true;
+                if self.gate != Gate::RowEnd {
+                    self.row_end_at = Some(at.distance);
                 }
-                let measured = OdoLine::from_measurement(&g, at);
-                let (em, pm) = measured.errors(now);
-                let fused = match self.line {
-                    None => measured,
-                    Some(old) => {
-                        let (ep, pp) = old.errors(now);
-                        let (de, dp) = (em - ep, wrap(pm - pp));
-                        let p = &self.params;
-                        if (de.abs() > p.gate_offset || dp.abs() > p.gate_heading)
-                            && self.dropped < p.gate_reset
-                        {
-                            self.dropped += 1;
-                            return false;
-                        }
-                        let (ke, kp) = if self.dropped >= p.gate_reset {
-                            (1.0, 1.0)
-                        } else {
-                            (p.gain_offset, p.gain_heading)
-                        };
-                        OdoLine::from_errors(now, ep + ke * de, pp + kp * dp)
-                    }
-                };
-                self.dropped = 0;
-                self.line = Some(fused);
-                self.last_good = now.distance;
-                self.gate = Gate::Tracking;
-                true
+                self.gate = Gate::RowEnd;
+                return true;
             }
+            Measurement::NoLine => return true,
+            Measurement::Line(g) => g,
+        };
+        if self.gate == Gate::RowEnd {
+            return true;
         }
+        let p = &self.params;
+        let capture = Frame2::of(at);
+        let mut fresh = [None; 4];
+        for ((slot, &(x, y)), &clip) in fresh
+            .iter_mut()
+            .zip(g.pts.iter().take(g.points))
+            .zip(&g.clipped)
+        {
+            if clip && p.clipped_weight <= 0.0 {
+                continue;
+            }
+            let sigma = (p.sigma_near + p.sigma_per_m * x.abs())
+                / if clip { p.clipped_weight.sqrt() } else { 1.0 };
+            let (ox, oy) = capture.lift((x, y));
+            *slot = Some((
+                OdoPoint {
+                    x: ox,
+                    y: oy,
+                    w: 1.0 / (sigma * sigma),
+                    seen_at: at.distance,
+                },
+                sigma,
+            ));
+        }
+        let restart = self.dropped >= p.gate_reset;
+        let kept: Vec<OdoPoint> = fresh
+            .iter()
+            .flatten()
+            .filter(|(q, sigma)| {
+                restart
+                    || self
+                        .fit
+                        .is_none_or(|f| f.residual((q.x, q.y)).abs() <= p.gate_offset + 3.0 * sigma)
+            })
+            .map(|(q, _)| *q)
+            .collect();
+        if kept.is_empty() {
+            self.dropped += 1;
+            return false;
+        }
+        if restart {
+            self.points.clear();
+        }
+        self.dropped = 0;
+        self.points.extend(kept);
+        let horizon = now.distance - p.window;
+        self.points.retain(|q| q.seen_at >= horizon);
+        if let Some(f) = fit_row(&self.points, Frame2::of(now), p.curvature_prior * 0.5) {
+            self.fit = Some(f);
+        }
+        if self.fit.is_some() {
+            self.last_good = now.distance;
+            self.gate = Gate::Tracking;
+        }
+        true
     }
 
     /// The drive command at odometry pose `now`; updates the gate by the distance driven.
@@ -335,9 +539,17 @@ impl Controller {
         let speed = match self.gate {
             Gate::Tracking | Gate::Holding => self.cruise,
             Gate::Slowing => self.cruise * p.slow_factor,
-            Gate::Waiting | Gate::Stopped | Gate::RowEnd => 0.0,
+            Gate::RowEnd => {
+                // Drive on to the stop point, braking in time to stand there.
+                let left = self
+                    .row_end_at
+                    .map_or(0.0, |at| at + p.row_end_run_on - now.distance);
+                let braking = self.cruise * self.cruise / (2.0 * p.brake_decel);
+                if left > braking { self.cruise } else { 0.0 }
+            }
+            Gate::Waiting | Gate::Stopped => 0.0,
         };
-        let Some(line) = self.line else {
+        let Some(fit) = self.fit else {
             return Command {
                 speed: 0.0,
                 yaw_rate: 0.0,
@@ -345,18 +557,21 @@ impl Controller {
         };
         Command {
             speed,
-            yaw_rate: pure_pursuit(&line, now, speed, p),
+            yaw_rate: pure_pursuit(&fit, now, speed, p),
         }
     }
 }
 
-/// Yaw rate that puts the robot on the circle through the line point `look-ahead` metres ahead.
-fn pure_pursuit(line: &OdoLine, now: Odometry, speed: f32, p: &ControlParams) -> f32 {
-    let (e, psi) = line.errors(now);
+/// Yaw rate that puts the robot on the circle through the row point `look-ahead` metres ahead
+/// along the estimated curve.
+fn pure_pursuit(fit: &RowFit, now: Odometry, speed: f32, p: &ControlParams) -> f32 {
     let l = (p.look_ahead * speed.abs()).max(p.look_ahead_min);
-    // Target in the robot frame: the foot of the robot on the line, then l along it.
-    let (s, c) = psi.sin_cos();
-    let (lx, ly) = (l * c - e * s, -e * c - l * s);
+    let (x, _) = fit.at.local((now.x, now.y));
+    // Target along the curve, `l` ahead of the robot's foot point (the curve is nearly parallel
+    // to the fit frame's x axis, so the abscissa step is the arc length to within a percent).
+    let xt = x + l;
+    let target = fit.at.lift((xt, fit.y(xt)));
+    let (lx, ly) = Frame2::of(now).local(target);
     let curvature = 2.0 * ly / (lx * lx + ly * ly).max(1e-6);
     (speed * curvature).clamp(-p.max_yaw_rate, p.max_yaw_rate)
 }
@@ -408,13 +623,13 @@ mod tests {
     fn ground_line_recovers_offset_and_heading() {
         let cam = level_camera();
         for &(y0, slope) in &[(0.0, 0.0), (0.1, 0.0), (-0.07, 0.05), (0.03, -0.08)] {
-            let g = ground_line(&image_line(&cam, y0, slope), &cam).unwrap();
+            let g = ground_line(&image_line(&cam, y0, slope), [true; 4], &cam).unwrap();
             assert!((g.y0 - y0).abs() < 0.01, "{y0} {slope}: {g:?}");
             assert!((g.slope - slope).abs() < 0.01, "{y0} {slope}: {g:?}");
             assert!(g.points >= 3);
         }
         // A robot 10 cm left of the line sees it 10 cm to its right.
-        let g = ground_line(&image_line(&cam, -0.1, 0.0), &cam).unwrap();
+        let g = ground_line(&image_line(&cam, -0.1, 0.0), [true; 4], &cam).unwrap();
         assert!((g.offset() - 0.1).abs() < 0.01);
     }
 
@@ -425,55 +640,182 @@ mod tests {
             rows: [0, 0, 1, 1],
             cols_q6: [208 * 64; 4],
         };
-        assert!(ground_line(&line, &cam).is_none());
+        assert!(ground_line(&line, [true; 4], &cam).is_none());
     }
 
-    /// Drives a unicycle with the controller on a synthetic line measured perfectly at 10 Hz.
-    fn drive(e0: f32, psi0: f32, speed: f32) -> (f32, f32) {
+    /// The ground line a robot at `o` sees of the row y = row(x) (odometry frame): the row points
+    /// at forward distances 1.9 m and 6.5 m (the detector's J and I with this camera), each
+    /// shifted sideways by `noise` (m).
+    fn seen(o: Odometry, row: &dyn Fn(f32) -> f32, noise: [f32; 2]) -> GroundLine {
+        let (s, c) = o.yaw.sin_cos();
+        let mut pts = [(0.0f32, 0.0f32); 4];
+        for (k, d) in [1.9f32, 6.5].into_iter().enumerate() {
+            // Fixed-point iteration for the lateral position of the row at forward distance d.
+            let mut ly = 0.0f32;
+            for _ in 0..8 {
+                let (x, y) = (o.x + c * d - s * ly, o.y + s * d + c * ly);
+                ly += (row(x) - y) * c;
+            }
+            pts[k] = (d, ly + noise[k]);
+        }
+        let slope = (pts[1].1 - pts[0].1) / (pts[1].0 - pts[0].0);
+        GroundLine {
+            y0: pts[0].1 - slope * pts[0].0,
+            slope,
+            points: 2,
+            range: (1.9, 6.5),
+            pts,
+            clipped: [false; 4],
+        }
+    }
+
+    /// A small seeded generator of uniform noise in [-1, 1).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((self.0 >> 40) as f32 / (1u64 << 23) as f32) - 1.0
+        }
+    }
+
+    /// Drives a unicycle with the controller along `row`, measured at 10 Hz with 0.1 s latency
+    /// and uniform point noise of ±`noise` m. Returns (mean |e|, max |e|) over the last third and
+    /// the distance made along x.
+    fn drive(
+        e0: f32,
+        psi0: f32,
+        speed: f32,
+        row: &dyn Fn(f32) -> f32,
+        noise: f32,
+    ) -> (f32, f32, f32) {
         let mut c = Controller::new(ControlParams::default(), speed).unwrap();
         let mut o = Odometry {
             x: 0.0,
-            y: e0,
+            y: row(0.0) + e0,
             yaw: psi0,
             distance: 0.0,
         };
+        let mut rng = Lcg(7);
         let dt = 0.01;
-        let mut worst_late = 0.0f32;
-        for k in 0..3000 {
+        let steps = 3000;
+        let (mut sum, mut n, mut worst) = (0.0f32, 0, 0.0f32);
+        let mut pending: Option<(GroundLine, Odometry)> = None;
+        for k in 0..steps {
             if k % 10 == 0 {
-                // The true line is y = 0 along +x; in the robot frame y0 = -(y cos + x sin)...
-                let (s, cs) = o.yaw.sin_cos();
-                let slope = (-s / cs).clamp(-10.0, 10.0);
-                let y0 = -o.y / cs;
-                let g = GroundLine {
-                    y0,
-                    slope,
-                    points: 3,
-                    range: (0.8, 3.0),
-                };
-                c.observe(Measurement::Line(g), o, o);
+                if let Some((g, at)) = pending.take() {
+                    c.observe(Measurement::Line(g), at, o);
+                }
+                let g = seen(o, row, [rng.next() * noise, rng.next() * noise]);
+                pending = Some((g, o));
+                if k == 0 {
+                    c.observe(Measurement::Line(g), o, o);
+                }
             }
             let cmd = c.command(o);
             o.yaw += cmd.yaw_rate * dt;
             o.x += cmd.speed * o.yaw.cos() * dt;
             o.y += cmd.speed * o.yaw.sin() * dt;
             o.distance += cmd.speed * dt;
-            if k > 2000 {
-                worst_late = worst_late.max(o.y.abs());
+            if k > steps * 2 / 3 {
+                let e = (o.y - row(o.x)).abs();
+                sum += e;
+                n += 1;
+                worst = worst.max(e);
             }
         }
-        (worst_late, o.x)
+        (sum / n as f32, worst, o.x)
     }
 
     #[test]
-    fn controller_converges_to_the_line_from_offset_and_yaw() {
+    fn controller_converges_to_a_straight_line_from_offset_and_yaw() {
         for &(e0, psi0) in &[(0.1, 0.0), (-0.15, 0.05), (0.0, -0.1)] {
             for speed in [0.3, 1.0] {
-                let (late, x) = drive(e0, psi0, speed);
-                assert!(late < 0.005, "{e0} {psi0} {speed}: {late}");
+                let (_, worst, x) = drive(e0, psi0, speed, &|_| 0.0, 0.0);
+                assert!(worst < 0.005, "{e0} {psi0} {speed}: {worst}");
                 assert!(x > speed * 25.0, "made progress: {x}");
             }
         }
+    }
+
+    #[test]
+    fn controller_averages_point_noise_away() {
+        // ±15 cm of independent noise per point and frame (the detector's J jitter).
+        for speed in [0.3, 1.0] {
+            let (mean, worst, _) = drive(0.03, 0.02, speed, &|_| 0.0, 0.15);
+            assert!(mean < 0.02, "{speed}: mean {mean}");
+            assert!(worst < 0.05, "{speed}: worst {worst}");
+        }
+    }
+
+    #[test]
+    fn controller_follows_a_40_m_arc() {
+        for r in [40.0f32, -40.0] {
+            let row = move |x: f32| r.signum() * (r.abs() - (r * r - x * x).max(0.0).sqrt());
+            for speed in [0.3, 1.0] {
+                let (mean, worst, _) = drive(0.0, 0.0, speed, &row, 0.0);
+                assert!(mean < 0.01, "{r} {speed}: mean {mean}");
+                assert!(worst < 0.02, "{r} {speed}: worst {worst}");
+            }
+        }
+    }
+
+    #[test]
+    fn fit_recovers_a_quadratic_and_rejects_one_abscissa() {
+        let at = Frame2 {
+            x: 1.0,
+            y: -2.0,
+            yaw: 0.3,
+        };
+        let pts: Vec<OdoPoint> = (0..12)
+            .map(|k| {
+                let x = k as f32 * 0.6;
+                let (ox, oy) = at.lift((x, 0.1 - 0.05 * x + 0.01 * x * x));
+                OdoPoint {
+                    x: ox,
+                    y: oy,
+                    w: 100.0,
+                    seen_at: 0.0,
+                }
+            })
+            .collect();
+        let f = fit_row(&pts, at, 1.0).unwrap();
+        assert!((f.a - 0.1).abs() < 1e-3, "{f:?}");
+        assert!((f.b + 0.05).abs() < 1e-3, "{f:?}");
+        assert!((f.c - 0.01).abs() < 1e-3, "{f:?}");
+        let same_x: Vec<OdoPoint> = pts.iter().map(|p| OdoPoint { x: 3.0, ..*p }).collect();
+        assert!(fit_row(&same_x, Frame2::of(Odometry::default()), 1.0).is_none());
+    }
+
+    #[test]
+    fn clipped_chords_are_not_used() {
+        let w = 416;
+        let hi = (w as i32 - 1) * ONE_PX;
+        // I inside; J's left vertex x8 on the border; K's right vertex x4 on it; L both.
+        let oct = Octagon {
+            x: [
+                150 * ONE_PX,
+                260 * ONE_PX,
+                390 * ONE_PX,
+                hi,
+                hi,
+                0,
+                0,
+                20 * ONE_PX,
+            ],
+        };
+        assert_eq!(unclipped_points(&oct, w), [true, true, false, false]);
+        let oct = Octagon {
+            x: [150 * ONE_PX, 260 * ONE_PX, 390 * ONE_PX, hi, hi, 0, 0, 0],
+        };
+        assert_eq!(unclipped_points(&oct, w), [true, false, false, false]);
+    }
+
+    fn straight_ahead() -> GroundLine {
+        seen(Odometry::default(), &|_| 0.0, [0.0, 0.0])
     }
 
     #[test]
@@ -486,12 +828,7 @@ mod tests {
             distance: d,
         };
         assert_eq!(c.command(o(0.0)).speed, 0.0, "no line yet: wait");
-        let g = GroundLine {
-            y0: 0.0,
-            slope: 0.0,
-            points: 4,
-            range: (0.8, 3.0),
-        };
+        let g = straight_ahead();
         c.observe(Measurement::Line(g), o(0.0), o(0.0));
         assert_eq!(c.command(o(0.0)).speed, 1.0);
         c.observe(Measurement::NoLine, o(0.1), o(0.1));
@@ -505,26 +842,42 @@ mod tests {
         assert_eq!(c.command(o(1.5)).speed, 1.0);
         c.observe(Measurement::RowEnd, o(1.6), o(1.6));
         c.observe(Measurement::Line(g), o(1.6), o(1.6));
-        assert_eq!(c.command(o(1.6)).speed, 0.0);
+        // Run on 0.7 m past the cue, braking from 1 m/s at 0.8 m/s² (0.625 m) in time.
+        assert_eq!(c.command(o(1.6)).speed, 1.0);
         assert_eq!(c.gate(), Gate::RowEnd);
+        assert_eq!(c.command(o(1.7)).speed, 0.0);
+        c.observe(Measurement::RowEnd, o(1.7), o(1.7));
+        assert_eq!(
+            c.command(o(1.7)).speed,
+            0.0,
+            "a repeated cue does not move the stop"
+        );
     }
 
     #[test]
-    fn innovation_gate_drops_a_single_outlier() {
+    fn innovation_gate_drops_outliers_then_restarts_on_a_moved_line() {
         let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
         let o = Odometry::default();
-        let g = |y0: f32| GroundLine {
-            y0,
-            slope: 0.0,
-            points: 4,
-            range: (0.8, 3.0),
-        };
-        assert!(c.observe(Measurement::Line(g(0.0)), o, o));
-        assert!(!c.observe(Measurement::Line(g(0.5)), o, o));
+        let shifted = |dy: f32| seen(o, &move |_| dy, [0.0, 0.0]);
+        for _ in 0..3 {
+            assert!(c.observe(Measurement::Line(shifted(0.0)), o, o));
+        }
         let (e, _) = c.errors(o).unwrap();
-        assert!(e.abs() < 1e-6);
-        assert!(c.observe(Measurement::Line(g(0.05)), o, o));
+        assert!(e.abs() < 1e-4, "{e}");
+        // 1.2 m off: beyond 0.15 m + 3 sigma of both points (0.88 m at 6.5 m). Dropped, estimate untouched.
+        assert!(!c.observe(Measurement::Line(shifted(1.2)), o, o));
         let (e, _) = c.errors(o).unwrap();
-        assert!((e + 0.05 * 0.35).abs() < 1e-4, "{e}");
+        assert!(e.abs() < 1e-4, "{e}");
+        // A small shift is taken and moves the estimate part of the way.
+        assert!(c.observe(Measurement::Line(shifted(0.04)), o, o));
+        let (e, _) = c.errors(o).unwrap();
+        assert!(e < -0.001 && e > -0.04, "{e}");
+        // The line really moved: after gate_reset dropped frames the estimate restarts there.
+        for _ in 0..4 {
+            assert!(!c.observe(Measurement::Line(shifted(1.2)), o, o));
+        }
+        assert!(c.observe(Measurement::Line(shifted(1.2)), o, o));
+        let (e, _) = c.errors(o).unwrap();
+        assert!((e + 1.2).abs() < 1e-3, "{e}");
     }
 }

@@ -196,6 +196,11 @@ impl Scenario {
             ground_roughness: self.roughness,
             growth: self.growth,
             season: self.season,
+            // Shrubs pruned for a machine corridor: with the generator's default of up to
+            // 1.05 m, long shoots hang into the corridor down to 0.25 m from its centre at chassis
+            // height (examples/corridor_clearance.rs), so a 0.6 m robot would touch them even
+            // when driving perfectly. 0.9 m keeps ≥ 0.37 m free (inside the training range).
+            canopy_radius: (0.8, 0.9),
             ..GardenSpec::default()
         }
     }

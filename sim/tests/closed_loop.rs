@@ -70,6 +70,8 @@ fn a_slow_curved_row_is_followed_without_contacts() {
     .unwrap();
     assert_eq!(r.contacts, 0, "{r:?}");
     assert!(r.cross_track_max_m < 0.10, "{r:?}");
+    // Stopped at the row's end, not where the last plants left the view 0.7 m before it.
+    assert!(r.completed && r.end == "row-end", "{r:?}");
 }
 
 #[test]
@@ -97,6 +99,14 @@ fn bad_loop_settings_are_rejected_by_name() {
                 ..cfg()
             },
             "physics_hz",
+        ),
+        (
+            {
+                let mut c = cfg();
+                c.control.window = 0.0;
+                c
+            },
+            "control.window",
         ),
     ];
     for (c, field) in bad {

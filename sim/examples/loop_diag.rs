@@ -1,0 +1,120 @@
+//! One closed-loop run with a per-frame trace: true cross-track and heading error at capture,
+//! what the detector's ground line said, the line error, and every plant contact with the robot's
+//! true errors at that moment. For finding where error and contacts come from.
+//!
+//! `cargo run --release -p goji-sim --example loop_diag -- PRESET SEED SPEED LENGTH [THREADS]`
+//! (env `FRAMES=1` prints every frame; otherwise a summary of measurement bias and noise).
+
+use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
+use goji_sim::render::Frame;
+use goji_sim::scenario::{Scenario, ScenarioOptions};
+
+#[derive(Default)]
+struct Diag {
+    last: Option<StepRecord>,
+    /// (true offset, measured offset, true heading, measured heading) per confident frame.
+    pairs: Vec<(f32, f32, f32, f32)>,
+    frames: bool,
+}
+
+impl LoopObserver for Diag {
+    fn on_step(&mut self, s: &StepRecord) {
+        self.last = Some(*s);
+    }
+
+    fn on_frame(&mut self, r: &FrameRecord, _frame: &Frame) {
+        let Some(s) = self.last else { return };
+        if let Some(g) = r.ground_line {
+            // Measured offset of the robot from the line (+ = robot left) against the truth.
+            self.pairs
+                .push((s.cross_track, g.offset(), s.heading_error, g.heading()));
+        }
+        if self.frames {
+            println!(
+                "frame {:4} share {:.3} x {:6.2} ct {:+.3} he {:+.2}° meas {} conf {:3} line_err {:?} oct {:?}",
+                r.index,
+                r.lower_plant_share,
+                r.pose.position.x,
+                s.cross_track,
+                s.heading_error.to_degrees(),
+                r.ground_line.map_or("none".to_string(), |g| format!(
+                    "{:+.3} {:+.2}° n{} {:.2}..{:.2}",
+                    g.offset(),
+                    g.heading().to_degrees(),
+                    g.points,
+                    g.range.0,
+                    g.range.1
+                )),
+                r.detection.confidence,
+                r.line_error_px,
+                r.detection.octagon.x.map(|v| v / 64),
+            );
+            println!(
+                "      truth cols {:?} detected {:?}",
+                r.truth
+                    .iter()
+                    .map(|p| p.col.round() as i32)
+                    .collect::<Vec<_>>(),
+                r.detection.line.cols_q6.map(|c| c / 64)
+            );
+        }
+    }
+
+    fn on_event(&mut self, e: &LoopEvent) {
+        if let LoopEvent::Contact { .. } = e {
+            let s = self.last;
+            println!(
+                "{e:?} ct {:?} he {:?}",
+                s.map(|s| s.cross_track),
+                s.map(|s| s.heading_error.to_degrees())
+            );
+        } else {
+            println!("{e:?}");
+        }
+    }
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let name = a.get(1).map_or("straight", String::as_str);
+    let seed: u64 = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let speed: f32 = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(0.5);
+    let length: f32 = a.get(4).and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    let threads: usize = a.get(5).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let sc = Scenario::preset(name, seed)
+        .and_then(|s| {
+            s.with_options(&ScenarioOptions {
+                speed: Some(speed),
+                length: Some(length),
+                ..ScenarioOptions::default()
+            })
+        })
+        .expect("scenario");
+    let mut cfg = LoopConfig::default();
+    cfg.render.threads = threads;
+    if let Some(w) = std::env::var("CLIPW").ok().and_then(|s| s.parse().ok()) {
+        cfg.control.clipped_weight = w;
+    }
+    let mut d = Diag {
+        frames: std::env::var_os("FRAMES").is_some(),
+        ..Diag::default()
+    };
+    let s = closed_loop::run(&sc, &closed_loop::default_weights(), &cfg, &mut d).expect("run");
+    let n = d.pairs.len().max(1) as f32;
+    let (mut be, mut bh, mut se, mut sh) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    for &(te, me, th, mh) in &d.pairs {
+        be += me - te;
+        bh += mh - th;
+        se += (me - te).powi(2);
+        sh += (mh - th).powi(2);
+    }
+    println!(
+        "measurement − truth over {} frames: offset bias {:+.2} cm rms {:.2} cm; heading bias {:+.2}° rms {:.2}°",
+        d.pairs.len(),
+        be / n * 100.0,
+        (se / n).sqrt() * 100.0,
+        (bh / n).to_degrees(),
+        (sh / n).sqrt().to_degrees()
+    );
+    println!("{}", serde_json::to_string(&s).expect("json"));
+}
