@@ -262,7 +262,11 @@ pub fn run(
     let wall = Instant::now();
     scenario.validate()?;
     cfg.validate()?;
-    let garden = Garden::generate(&scenario.garden_spec(), scenario.garden_seed())?;
+    let mut garden = Garden::generate(&scenario.garden_spec(), scenario.garden_seed())?;
+    let (w, h) = (cfg.robot.intrinsics.width, cfg.robot.intrinsics.height);
+    let mut faults = crate::faults::Injector::new(&scenario.faults, scenario.seed, w, h)?;
+    faults.cut_gap(&mut garden);
+    let mut freshness = crate::faults::Freshness::default();
     let mut world = World::new(garden);
     world.physics.gravity = Vec3::new(0.0, 0.0, -9.81);
     let dt = 1.0 / cfg.physics_hz;
@@ -326,8 +330,9 @@ pub fn run(
         odo.y = pose.position.y;
         odo.yaw = pose.yaw;
 
-        if step >= settle_steps && (step - settle_steps).is_multiple_of(steps_per_frame) {
-            let camera = robot.camera(&world.physics)?;
+        let shot = if step >= settle_steps && (step - settle_steps).is_multiple_of(steps_per_frame)
+        {
+            let camera = faults.mount(robot.camera(&world.physics)?);
             let mut opts = cfg.render.clone();
             opts.noise_seed = mix64(scenario.light_seed() ^ u64::from(frames));
             opts.motion = cfg.exposure_s.map(|e| {
@@ -343,7 +348,14 @@ pub fn run(
                 }
             });
             let t0 = Instant::now();
-            let frame = Renderer::new(&world, lighting).render(&camera, &opts)?;
+            // The camera may drop or freeze frames (faults.rs); only fresh ones are evidence.
+            let shot = faults.capture(|| Renderer::new(&world, lighting).render(&camera, &opts))?;
+            shot.filter(|s| freshness.admit(s))
+                .map(|s| (camera, s.frame, t0))
+        } else {
+            None
+        };
+        if let Some((camera, frame, t0)) = shot {
             let t1 = Instant::now();
             let view = FrameView::new(&frame.rgb, frame.width, frame.height)
                 .map_err(|e| SimError::spec("frame", e.to_string()))?;

@@ -23,6 +23,7 @@ pub mod world;
 // Closed loop.
 pub mod closed_loop;
 pub mod control;
+pub mod faults;
 pub mod metrics;
 pub mod robot;
 pub mod scenario;

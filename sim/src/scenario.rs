@@ -4,6 +4,7 @@
 //! garden, and the closed loop (closed_loop.rs) into a run.
 
 use crate::error::{SimError, check_range};
+use crate::faults::FaultSpec;
 use crate::garden::{GardenSpec, Growth, RowCurve, Season};
 use crate::lighting::Category;
 use crate::noise::{Rng, mix64};
@@ -12,6 +13,41 @@ use crate::noise::{Rng, mix64};
 pub const PRESETS: [&str; 8] = [
     "straight", "curved", "gaps", "shadows", "evening", "cloudy", "bumpy", "winter",
 ];
+
+/// Fault-injection presets (`crate::faults`); `goji sweep --presets faults` runs them all.
+/// Target: no plant contact in any, the row finished where it can be, a safe stop where not.
+pub const FAULT_PRESETS: [&str; 10] = [
+    "fault-drop",
+    "fault-freeze",
+    "fault-exposure",
+    "fault-dirt",
+    "fault-sun",
+    "fault-blur",
+    "fault-knock",
+    "fault-row-end",
+    "fault-gap",
+    "fault-winter",
+];
+
+/// Expands preset groups in a preset list: `faults` is every fault preset, `plain` every
+/// plain one; other names pass through (checked when the scenario is made). Order is kept and
+/// repeats are dropped.
+pub fn expand_presets(names: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for n in names {
+        let group: Vec<&str> = match n.as_str() {
+            "faults" => FAULT_PRESETS.to_vec(),
+            "plain" => PRESETS.to_vec(),
+            one => vec![one],
+        };
+        for g in group {
+            if !out.iter().any(|o| o == g) {
+                out.push(g.to_string());
+            }
+        }
+    }
+    out
+}
 
 /// One closed-loop run's world and start, before any simulation.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,6 +78,8 @@ pub struct Scenario {
     pub initial_yaw: f32,
     /// Leaf colour.
     pub growth: Growth,
+    /// Injected faults (none for the plain presets).
+    pub faults: FaultSpec,
 }
 
 /// Single-knob overrides of a preset (the CLI's options). `None` keeps the preset's value.
@@ -88,6 +126,7 @@ impl Scenario {
             initial_offset: rng.range(-0.03, 0.03),
             initial_yaw: rng.range(-1.5, 1.5).to_radians(),
             growth: Growth::Mixed,
+            faults: FaultSpec::default(),
         };
         match name {
             "straight" => {}
@@ -101,10 +140,36 @@ impl Scenario {
             "cloudy" => s.category = Category::Cloudy,
             "bumpy" => s.roughness = 0.08,
             "winter" => s.season = Season::Winter,
+            // Faults: 30 % of frames lost; 0.5 s freezes; ×2.6 / ×0.3 exposure for 1 s; a dirty
+            // lens; the sun in the lens; a 25 px smear; the camera knocked 4° left and 2° down.
+            "fault-drop" => s.faults.drop_rate = 0.3,
+            "fault-freeze" => {
+                s.faults.freeze_rate = 0.08;
+                s.faults.freeze_frames = 5;
+            }
+            "fault-exposure" => {
+                s.faults.exposure_rate = 0.05;
+                s.faults.exposure_frames = 10;
+            }
+            "fault-dirt" => s.faults.dirt_spots = 6,
+            "fault-sun" => s.faults.sun_patch = true,
+            "fault-blur" => s.faults.blur_px = 25,
+            "fault-knock" => {
+                s.faults.knock_yaw_deg = if rng.chance(0.5) { 4.0 } else { -4.0 };
+                s.faults.knock_pitch_deg = 2.0;
+            }
+            // A short row: the run must end with a row-end stop, not overrun it.
+            "fault-row-end" => s.row_length = 8.0,
+            "fault-gap" => s.faults.gap = Some((6.0, 2.0)),
+            "fault-winter" => s.season = Season::Winter,
             other => {
                 return Err(SimError::spec(
                     "scenario",
-                    format!("unknown preset {other:?}; one of {}", PRESETS.join(", ")),
+                    format!(
+                        "unknown preset {other:?}; one of {}, {}",
+                        PRESETS.join(", "),
+                        FAULT_PRESETS.join(", ")
+                    ),
                 ));
             }
         }
@@ -176,6 +241,7 @@ impl Scenario {
         check_range("speed", self.speed, 0.05, 1.5)?;
         check_range("offset", self.initial_offset, -0.3, 0.3)?;
         check_range("yaw", self.initial_yaw, -0.35, 0.35)?;
+        self.faults.validate()?;
         self.garden_spec().validate()
     }
 
@@ -222,7 +288,7 @@ mod tests {
 
     #[test]
     fn every_preset_is_valid_and_seeded() {
-        for name in PRESETS {
+        for name in PRESETS.iter().chain(&FAULT_PRESETS) {
             let a = Scenario::preset(name, 3).unwrap();
             a.validate().unwrap();
             assert_eq!(a, Scenario::preset(name, 3).unwrap());

@@ -15,7 +15,8 @@ use super::sim::ScenarioArgs;
 /// `goji sweep` arguments.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Comma-separated presets (default: all).
+    /// Comma-separated presets (default: the plain ones); `faults` stands for every fault preset,
+    /// `plain` for every plain one.
     #[arg(long, value_delimiter = ',')]
     pub presets: Option<Vec<String>>,
     /// Seeds 1..=N.
@@ -61,6 +62,8 @@ pub struct Group {
     pub detection_rate: f32,
     /// Mean real-time factor.
     pub real_time_factor: f32,
+    /// How the runs ended: reason -> runs.
+    pub ends: std::collections::BTreeMap<String, usize>,
 }
 
 #[derive(Serialize)]
@@ -88,15 +91,21 @@ fn group(runs: &[&RunSummary]) -> Option<Group> {
         heading_rms_worst_deg: runs.iter().map(|r| r.heading_rms_deg).fold(0.0, f32::max),
         detection_rate: runs.iter().map(|r| r.detection_rate).sum::<f32>() / n,
         real_time_factor: runs.iter().map(|r| r.real_time_factor).sum::<f32>() / n,
+        ends: runs
+            .iter()
+            .fold(std::collections::BTreeMap::new(), |mut m, r| {
+                *m.entry(r.end.clone()).or_insert(0) += 1;
+                m
+            }),
     })
 }
 
 /// Runs the sweep.
 pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
-    let presets: Vec<String> = a
-        .presets
-        .clone()
-        .unwrap_or_else(|| PRESETS.iter().map(|s| s.to_string()).collect());
+    let presets: Vec<String> = a.presets.as_deref().map_or_else(
+        || PRESETS.iter().map(|s| s.to_string()).collect(),
+        goji_sim::scenario::expand_presets,
+    );
     if a.seeds == 0 || a.speeds.is_empty() || presets.is_empty() {
         return Err("sweep: need at least one preset, seed and speed".into());
     }
@@ -173,7 +182,7 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "{:<9} {:>5} {:>4} {:>5} {:>8} {:>5} {:>9} {:>9} {:>8} {:>8} {:>6} {:>5}",
+        "{:<14} {:>5} {:>4} {:>5} {:>8} {:>5} {:>9} {:>9} {:>8} {:>8} {:>6} {:>5} ends",
         "scenario",
         "m/s",
         "runs",
@@ -189,7 +198,7 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     );
     for g in &groups {
         println!(
-            "{:<9} {:>5.2} {:>4} {:>5} {:>8} {:>5} {:>6.1} cm {:>6.1} cm {:>5.1} cm {:>6.2} ° {:>6.1} {:>5.2}",
+            "{:<14} {:>5.2} {:>4} {:>5} {:>8} {:>5} {:>6.1} cm {:>6.1} cm {:>5.1} cm {:>6.2} ° {:>6.1} {:>5.2} {}",
             g.scenario,
             g.speed_m_s,
             g.runs,
@@ -201,7 +210,12 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             g.cross_track_max_m * 100.0,
             g.heading_rms_worst_deg,
             g.detection_rate * 100.0,
-            g.real_time_factor
+            g.real_time_factor,
+            g.ends
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let json = serde_json::to_string_pretty(&Report {

@@ -1,13 +1,13 @@
 //! How far the detector's confidence can be trusted, measured on labelled frames.
 //!
-//! A frame is *bad* when its line is off by more than [`MAX_ANGLE_ERR_DEG`] in angle or more than
-//! [`MAX_OFFSET_ERR_PX`] at the bottom row (the errors `goji eval` computes, see
+//! A frame is *bad* when it has no line or its line is off by more than [`MAX_ANGLE_ERR_DEG`]
+//! in angle or more than [`MAX_OFFSET_ERR_PX`] at the bottom row (the errors `goji eval` computes, see
 //! [`super::eval::line_errors`]). A frame is *called confident* when the detector says so
 //! ([`goji_core::Detection::is_confident`]): no gate failed and the confidence is at least
 //! `DetectorConfig::min_confidence`. The calibration table bins the frames by confidence and
 //! gives each bin's share of bad frames; the headline numbers are the share of bad frames among
 //! those called confident (the project's target: below 1 %) and the share of frames still called
-//! confident. Frames without a usable true line count in neither.
+//! confident. Frames without a usable true line are left out.
 //!
 //! [`evidence_csv`] writes every frame's [`Evidence`] next to its errors, so the weighing in
 //! `goji_core::pipeline::confidence` can be re-fitted on one dataset and checked on another.
@@ -36,8 +36,11 @@ pub struct Sample {
     pub confidence: u8,
     /// The detector called the frame confident.
     pub confident: bool,
-    /// (angle deg, offset px) errors; `None` without a usable true line.
+    /// (angle deg, offset px) errors; `None` without a usable true line or without a detected
+    /// line (a frame stopped by the early gates).
     pub errors: Option<(f64, f64)>,
+    /// The frame has a usable true line: it counts, and without `errors` it counts as bad.
+    pub has_truth: bool,
 }
 
 /// One confidence bin.
@@ -84,7 +87,8 @@ pub struct Calibration {
 pub fn calibrate(samples: &[Sample], min_confidence: u8) -> Calibration {
     let measured: Vec<(Sample, bool)> = samples
         .iter()
-        .filter_map(|s| s.errors.map(|(a, o)| (*s, is_bad(a, o))))
+        .filter(|s| s.has_truth)
+        .map(|s| (*s, s.errors.is_none_or(|(a, o)| is_bad(a, o))))
         .collect();
     let bins = BIN_EDGES
         .iter()
@@ -205,6 +209,7 @@ mod tests {
             confidence,
             confident,
             errors,
+            has_truth: errors.is_some(),
         }
     }
 
@@ -224,20 +229,25 @@ mod tests {
             s(200, true, None),
             s(10, false, Some((30.0, 80.0))),
             s(0, false, Some((0.5, 1.0))),
+            // Gated before the fit: a true line but no detected one; counts, as bad.
+            Sample {
+                has_truth: true,
+                ..s(0, false, None)
+            },
         ];
         let c = calibrate(&samples, 100);
         assert_eq!(
             (c.frames, c.bad, c.confident, c.confident_bad),
-            (4, 2, 2, 1)
+            (5, 3, 2, 1)
         );
         assert!((c.share_bad_of_confident - 0.5).abs() < 1e-12);
-        assert!((c.share_confident - 0.5).abs() < 1e-12);
+        assert!((c.share_confident - 0.4).abs() < 1e-12);
         let total: usize = c.bins.iter().map(|b| b.count).sum();
-        assert_eq!(total, 4);
+        assert_eq!(total, 5);
         let top = c.bins.last().unwrap();
         assert_eq!((top.from, top.to, top.count, top.bad), (224, 255, 2, 1));
         let zero = &c.bins[0];
-        assert_eq!((zero.from, zero.to, zero.count, zero.bad), (0, 0, 1, 0));
+        assert_eq!((zero.from, zero.to, zero.count, zero.bad), (0, 0, 2, 1));
         assert!(table(&c).contains("50.00%"));
     }
 

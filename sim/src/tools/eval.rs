@@ -47,6 +47,9 @@ pub struct ImageResult {
     pub confident: bool,
     /// The detector's confidence, 0–255.
     pub confidence: u8,
+    /// The dataset has a usable true line for this frame (not in the JSON).
+    #[serde(skip)]
+    pub has_truth: bool,
     /// Why there is no line (not in the JSON).
     #[serde(skip)]
     pub no_line: Option<goji_core::NoLine>,
@@ -294,6 +297,10 @@ pub fn evaluate(
             offset_err_px: errs.map(|e| e.1),
             confident: d.is_confident(),
             confidence: d.confidence,
+            has_truth: l
+                .line
+                .as_ref()
+                .is_some_and(|t| fit_line(&t.points).is_some()),
             no_line: d.no_line,
             evidence: d.evidence,
         });
@@ -336,6 +343,7 @@ impl ImageResult {
             confidence: self.confidence,
             confident: self.confident,
             errors: self.angle_err_deg.zip(self.offset_err_px),
+            has_truth: self.has_truth,
         }
     }
 }
