@@ -29,6 +29,10 @@ pub struct Args {
     /// Override the closing-disk radius of every config (experiments; the paper's is 8).
     #[arg(long)]
     pub closing_radius: Option<u8>,
+    /// Override the net's sampling of every config: full (every pixel) or
+    /// half (stride 2, each sample fills its 2×2 block; a quarter of the work).
+    #[arg(long, value_parser = ["full", "half"])]
+    pub subsample: Option<String>,
     /// Write each frame's confidence evidence and line errors here (CSV, last config), for
     /// re-fitting the confidence.
     #[arg(long)]
@@ -140,6 +144,11 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         let mut cfg = *cfg;
         if let Some(r) = a.closing_radius {
             cfg.closing_radius = r;
+        }
+        match a.subsample.as_deref() {
+            Some("full") => cfg.subsample = goji_core::net::Subsample::Full,
+            Some("half") => cfg.subsample = goji_core::net::Subsample::Half,
+            _ => {}
         }
         let r = evaluate(&frames, &weights, &cfg, a.seed, &mut || bar.inc(1))?;
         reports.push((*name, r));
