@@ -168,8 +168,10 @@ impl Frame {
     }
 }
 
+/// Atomic (temporary file + rename): an interrupted export never leaves a half-written image or
+/// JSON file in place of a good one.
 pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    std::fs::write(path, bytes).map_err(|source| SimError::Io {
+    crate::tools::write_atomic_io(path, bytes).map_err(|source| SimError::Io {
         path: path.to_path_buf(),
         source,
     })
@@ -183,7 +185,9 @@ pub(crate) fn encode_png(
 ) -> Result<Vec<u8>, SimError> {
     use image::ImageEncoder;
     // The encoder panics on a buffer of the wrong length; a frame with public fields can have one.
-    let needed = (w as u64 * h as u64).saturating_mul(u64::from(ty.bits_per_pixel() / 8));
+    let needed = (w as u64 * h as u64)
+        .saturating_mul(u64::from(ty.bits_per_pixel()))
+        .div_ceil(8);
     if data.len() as u64 != needed || u32::try_from(w).is_err() || u32::try_from(h).is_err() {
         return Err(SimError::Image {
             path: Default::default(),

@@ -223,7 +223,8 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         runs: &runs,
     })?;
     match &a.json {
-        Some(p) => std::fs::write(p, json).map_err(|e| format!("{}: {e}", p.display()))?,
+        Some(p) => goji_sim::tools::write_atomic_io(p, json.as_bytes())
+            .map_err(|e| format!("{}: {e}", p.display()))?,
         None => println!("{json}"),
     }
     Ok(())

@@ -25,11 +25,34 @@ pub struct Rgb {
 /// Reads a PNG or JPEG file (format from its bytes, not its name) as RGB888.
 pub fn load_rgb(path: &Path) -> Result<Rgb, ToolError> {
     let bytes = std::fs::read(path).map_err(|e| ToolError::io(path, e))?;
-    let img = image::load_from_memory(&bytes).map_err(|e| ToolError::Image {
+    decode_rgb(path, &bytes)
+}
+
+/// Largest image side the tools decode: far beyond any camera the detector takes, small enough
+/// that a corrupt header cannot make the decoder ask for gigabytes.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
+/// Decodes image bytes (PNG or JPEG, any pixel type); `path` only names the file in errors.
+fn decode(path: &Path, bytes: &[u8]) -> Result<image::DynamicImage, ToolError> {
+    if bytes.is_empty() {
+        return Err(ToolError::dataset(path, "empty file (0 bytes)"));
+    }
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| ToolError::io(path, e))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    reader.limits(limits);
+    reader.decode().map_err(|e| ToolError::Image {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })?;
-    let rgb = img.to_rgb8();
+    })
+}
+
+/// [`load_rgb`] on bytes already read; `path` only names the file in errors.
+pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<Rgb, ToolError> {
+    let rgb = decode(path, bytes)?.to_rgb8();
     Ok(Rgb {
         width: rgb.width() as usize,
         height: rgb.height() as usize,
@@ -41,11 +64,16 @@ pub fn load_rgb(path: &Path) -> Result<Rgb, ToolError> {
 /// `expect` is the size of the image it labels; a different size is an error naming the mask.
 pub fn load_mask(path: &Path, expect: (usize, usize)) -> Result<Vec<bool>, ToolError> {
     let bytes = std::fs::read(path).map_err(|e| ToolError::io(path, e))?;
-    let img = image::load_from_memory(&bytes).map_err(|e| ToolError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    let grey = img.to_luma8();
+    decode_mask(path, &bytes, expect)
+}
+
+/// [`load_mask`] on bytes already read; `path` only names the file in errors.
+pub fn decode_mask(
+    path: &Path,
+    bytes: &[u8],
+    expect: (usize, usize),
+) -> Result<Vec<bool>, ToolError> {
+    let grey = decode(path, bytes)?.to_luma8();
     let got = (grey.width() as usize, grey.height() as usize);
     if got != expect {
         return Err(ToolError::dataset(
@@ -77,12 +105,29 @@ struct LineFile {
 /// Reads `STEM.line.json`; invisible points (the simulator extrapolates them) are dropped.
 pub fn load_line(path: &Path) -> Result<TrueLine, ToolError> {
     let text = std::fs::read_to_string(path).map_err(|e| ToolError::io(path, e))?;
-    let f: LineFile = serde_json::from_str(&text)
+    parse_line(path, &text)
+}
+
+/// Points of a line file: the four rows of I, J, K, L.
+pub const LINE_POINTS: usize = 4;
+
+/// [`load_line`] on text already read; `path` only names the file in errors.
+pub fn parse_line(path: &Path, text: &str) -> Result<TrueLine, ToolError> {
+    let f: LineFile = serde_json::from_str(text)
         .map_err(|e| ToolError::dataset(path, format!("bad line file: {e}")))?;
     if f.rows.len() != f.cols.len() || f.visible.as_ref().is_some_and(|v| v.len() != f.rows.len()) {
         return Err(ToolError::dataset(
             path,
             "rows, cols and visible must have the same length",
+        ));
+    }
+    if f.rows.len() != LINE_POINTS {
+        return Err(ToolError::dataset(
+            path,
+            format!(
+                "a line has {LINE_POINTS} points (the rows of I, J, K, L), this one has {}",
+                f.rows.len()
+            ),
         ));
     }
     if f.rows.iter().chain(&f.cols).any(|v| !v.is_finite()) {
@@ -238,9 +283,14 @@ pub fn load_split(dir: &Path) -> Result<Option<SplitLists>, ToolError> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(&path).map_err(|e| ToolError::io(&path, e))?;
-    let s: SplitFile = serde_json::from_str(&text)
-        .map_err(|e| ToolError::dataset(&path, format!("bad split file: {e}")))?;
-    Ok(Some((s.train, s.test)))
+    parse_split(&path, &text).map(Some)
+}
+
+/// The (train, test) lists of a split file's text; `path` only names the file in errors.
+pub fn parse_split(path: &Path, text: &str) -> Result<SplitLists, ToolError> {
+    let s: SplitFile = serde_json::from_str(text)
+        .map_err(|e| ToolError::dataset(path, format!("bad split file: {e}")))?;
+    Ok((s.train, s.test))
 }
 
 /// The frames of `split` (All needs no split file; Train/Test do, and every name they list must
@@ -281,6 +331,14 @@ pub fn select(dir: &Path, split: Split) -> Result<Vec<FrameFiles>, ToolError> {
 
 /// Loads one frame's image, mask and line, checking that they agree.
 pub fn load_frame(files: &FrameFiles) -> Result<Labelled, ToolError> {
+    let l = load_unchecked(files)?;
+    check_line_rows(&l)?;
+    Ok(l)
+}
+
+/// [`load_frame`] without the check that the line's rows are inside the image ([`load_frames`]
+/// first reports an image of the wrong size, the likelier cause).
+fn load_unchecked(files: &FrameFiles) -> Result<Labelled, ToolError> {
     let rgb = load_rgb(&files.image)?;
     let plant = load_mask(&files.mask, (rgb.width, rgb.height))?;
     let line = files.line.as_deref().map(load_line).transpose()?;
@@ -292,12 +350,28 @@ pub fn load_frame(files: &FrameFiles) -> Result<Labelled, ToolError> {
     })
 }
 
+/// A visible line point must lie on a row of the image.
+fn check_line_rows(l: &Labelled) -> Result<(), ToolError> {
+    if let (Some(line), Some(path)) = (&l.line, &l.files.line)
+        && let Some(&(row, _)) = line
+            .points
+            .iter()
+            .find(|(r, _)| !(0.0..l.rgb.height as f64).contains(r))
+    {
+        return Err(ToolError::dataset(
+            path,
+            format!("row {row} is outside the {}-row image", l.rgb.height),
+        ));
+    }
+    Ok(())
+}
+
 /// Loads frames, requiring every one to have the size of the first (the net and the metrics are
 /// per geometry).
 pub fn load_frames(files: &[FrameFiles]) -> Result<Vec<Labelled>, ToolError> {
     let mut out: Vec<Labelled> = Vec::with_capacity(files.len());
     for f in files {
-        let l = load_frame(f)?;
+        let l = load_unchecked(f)?;
         if let Some(first) = out.first()
             && (first.rgb.width, first.rgb.height) != (l.rgb.width, l.rgb.height)
         {
@@ -313,6 +387,7 @@ pub fn load_frames(files: &[FrameFiles]) -> Result<Vec<Labelled>, ToolError> {
                 ),
             ));
         }
+        check_line_rows(&l)?;
         out.push(l);
     }
     Ok(out)

@@ -12,107 +12,23 @@ pub mod images;
 pub mod plot;
 pub mod train;
 
-use std::fmt;
+// Its own file so the fuzz crate can compile the loaders ([`images`] and this) without the rest of
+// the simulator.
+mod error;
+pub use error::ToolError;
+
 use std::path::{Path, PathBuf};
-
-/// What can go wrong in the host tools.
-#[derive(Debug)]
-pub enum ToolError {
-    /// Reading, writing or listing a file or folder failed.
-    Io {
-        /// The file or folder.
-        path: PathBuf,
-        /// The system's error.
-        source: std::io::Error,
-    },
-    /// An image could not be decoded or encoded.
-    Image {
-        /// The file.
-        path: PathBuf,
-        /// The codec's message.
-        message: String,
-    },
-    /// A dataset is unusable: missing mask, sizes that disagree, no frames, bad line file.
-    Dataset {
-        /// The file or folder at fault.
-        path: PathBuf,
-        /// What is wrong with it.
-        reason: String,
-    },
-    /// The detector rejected an input (geometry, weights blob, configuration).
-    Core {
-        /// The file or input concerned.
-        path: PathBuf,
-        /// The core's error.
-        error: goji_core::Error,
-    },
-    /// A command-line option is out of range.
-    Option(String),
-    /// Some images of a batch failed (each was reported as it happened).
-    Failed {
-        /// How many failed.
-        failed: usize,
-        /// How many were given.
-        total: usize,
-    },
-}
-
-impl ToolError {
-    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
-        ToolError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
-    }
-
-    pub(crate) fn dataset(path: &Path, reason: impl Into<String>) -> Self {
-        ToolError::Dataset {
-            path: path.to_path_buf(),
-            reason: reason.into(),
-        }
-    }
-
-    pub(crate) fn core(path: &Path, error: goji_core::Error) -> Self {
-        ToolError::Core {
-            path: path.to_path_buf(),
-            error,
-        }
-    }
-}
-
-impl fmt::Display for ToolError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ToolError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            ToolError::Image { path, message } => {
-                write!(f, "{}: cannot decode image: {message}", path.display())
-            }
-            ToolError::Dataset { path, reason } => write!(f, "{}: {reason}", path.display()),
-            ToolError::Core { path, error } => write!(f, "{}: {error}", path.display()),
-            ToolError::Option(m) => write!(f, "bad option: {m}"),
-            ToolError::Failed { failed, total } => {
-                write!(
-                    f,
-                    "{failed} of {total} images failed (see the messages above)"
-                )
-            }
-        }
-    }
-}
-
-impl std::error::Error for ToolError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            ToolError::Io { source, .. } => Some(source),
-            _ => None,
-        }
-    }
-}
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, flushed, then
 /// renamed over `path`, so a reader never sees a half-written file (and an interrupted run leaves
 /// the old file intact).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ToolError> {
+    write_atomic_io(path, bytes).map_err(|e| ToolError::io(path, e))
+}
+
+/// [`write_atomic`] with the system's error, for writers outside the tools (the simulator's
+/// dataset export, `goji sweep --json`).
+pub fn write_atomic_io(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -120,10 +36,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ToolError> {
     };
     let name = path
         .file_name()
-        .ok_or_else(|| ToolError::dataset(path, "not a file name"))?;
+        .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"))?;
+    // Unique per process and call, so threads writing side by side never share a temporary.
+    static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
-    tmp_name.push(format!(".tmp{}", std::process::id()));
+    tmp_name.push(format!(".tmp{}-{seq}", std::process::id()));
     let tmp = dir.join(tmp_name);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -131,9 +50,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ToolError> {
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
-    if let Err(e) = result {
+    if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
-        return Err(ToolError::io(path, e));
     }
-    Ok(())
+    result
 }
