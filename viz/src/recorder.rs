@@ -171,7 +171,9 @@ impl Recorder {
     /// `log_time` and `log_tick` are off: recordings of the same run are then the same apart
     /// from ids.
     pub fn create(app_id: &str, sink: &Sink, timeline: &str) -> Result<Recorder, VizError> {
-        let builder = rerun::RecordingStreamBuilder::new(app_id);
+        let id = rerun::ApplicationId::try_new(app_id)
+            .map_err(|e| VizError::Open(format!("application id {app_id:?}: {e}")))?;
+        let builder = rerun::RecordingStreamBuilder::new(id);
         let open = |e: rerun::RecordingStreamError| VizError::Open(e.to_string());
         let (rec, connected) = match sink {
             Sink::File(path) => (
@@ -242,7 +244,11 @@ impl Recorder {
         self.log_static(
             "camera",
             &rerun::AnnotationContext::new(SOIL_CLASSES.map(|(id, label, c)| {
-                (id, label, rerun::Rgba32::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]))
+                (
+                    id,
+                    label,
+                    rerun::Rgba32::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]),
+                )
             })),
         )?;
         let series = |entity: &str, name: &str, colour: [u8; 3]| {
@@ -254,7 +260,11 @@ impl Recorder {
             )
         };
         series("metrics/cross_track_m", "cross-track (m)", [255, 80, 80])?;
-        series("metrics/heading_error_deg", "heading error (°)", [80, 160, 255])?;
+        series(
+            "metrics/heading_error_deg",
+            "heading error (°)",
+            [80, 160, 255],
+        )?;
         series("metrics/fitness", "fitness (IoU)", [255, 200, 0])?;
         series("metrics/confidence", "confidence", [120, 255, 120])?;
         Ok(())
@@ -574,7 +584,10 @@ fn encode(image: &CameraImage<'_>) -> Result<Box<dyn rerun::AsComponents>, VizEr
                     rgb.len()
                 )));
             }
-            Ok(Box::new(rerun::Image::from_rgb24(rgb.to_vec(), [width, height])))
+            Ok(Box::new(rerun::Image::from_rgb24(
+                rgb.to_vec(),
+                [width, height],
+            )))
         }
         CameraImage::Jpeg(bytes) => Ok(Box::new(
             rerun::EncodedImage::new(bytes.to_vec()).with_media_type(rerun::MediaType::jpeg()),

@@ -166,7 +166,11 @@ mod tests {
         let rel = child.relative_to(&parent);
         for p in [[0.0, 0.0, 0.0], [1.0, -2.0, 0.5], [0.0, 0.0, 3.0]] {
             let via = parent.apply(rel.apply(p));
-            assert!(close(via, child.apply(p)), "{via:?} vs {:?}", child.apply(p));
+            assert!(
+                close(via, child.apply(p)),
+                "{via:?} vs {:?}",
+                child.apply(p)
+            );
         }
     }
 }

@@ -179,7 +179,11 @@ fn a_recording_reads_back_with_every_entity_and_row_count() {
         assert!(c.entities[e].times.is_empty(), "{e} has no timeline");
     }
     assert_eq!(c.times("ga/best_fitness", GA_GENERATION), &[0, 1, 2, 3]);
-    assert_eq!(c.times("ga/best_fitness", FRAME), &[1, 1, 1, 1], "the GA run of frame 1");
+    assert_eq!(
+        c.times("ga/best_fitness", FRAME),
+        &[1, 1, 1, 1],
+        "the GA run of frame 1"
+    );
     assert!(!c.entities.contains_key("log_tick"));
 }
 
@@ -216,7 +220,10 @@ fn a_file_cut_anywhere_decodes_to_a_prefix() {
         let c = read_rrd(&cut).unwrap();
         let frames = c.times("camera/image", FRAME);
         assert_eq!(frames, &(0..frames.len() as i64).collect::<Vec<_>>()[..]);
-        assert!(frames.len() >= last, "a longer prefix never holds fewer frames");
+        assert!(
+            frames.len() >= last,
+            "a longer prefix never holds fewer frames"
+        );
         last = frames.len();
     }
     assert!(last >= 3, "90 % of the file holds most frames, got {last}");
@@ -237,7 +244,10 @@ fn mismatched_inputs_are_errors_not_panics() {
     let mut bad = scene();
     bad.ground.as_mut().unwrap().heights.pop();
     assert!(rec.log_garden(&bad).is_err());
-    assert_eq!(Sink::url(Some("10.0.0.2:9877")), "rerun+http://10.0.0.2:9877/proxy");
+    assert_eq!(
+        Sink::url(Some("10.0.0.2:9877")),
+        "rerun+http://10.0.0.2:9877/proxy"
+    );
     assert_eq!(Sink::url(None), rerun_default());
 }
 
