@@ -21,3 +21,6 @@ firmware-example/budget.sh
 
 echo; echo "== workspace tests"
 cargo test --workspace --locked
+
+echo; echo "== fuzz smoke: every cargo-fuzz target briefly (issue 8; long runs: fuzz/README.md)"
+FUZZ_SECONDS="${FUZZ_SECONDS:-15}" scripts/fuzz-smoke.sh

@@ -92,7 +92,10 @@ fn main() {
         .expect("scenario");
     let mut cfg = LoopConfig::default();
     cfg.render.threads = threads;
-    if let Some(n) = std::env::var("GATE_RESET").ok().and_then(|s| s.parse().ok()) {
+    if let Some(n) = std::env::var("GATE_RESET")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
         cfg.control.gate_reset = n;
     }
     if let Some(w) = std::env::var("CLIPW").ok().and_then(|s| s.parse().ok()) {

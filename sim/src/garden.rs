@@ -509,7 +509,18 @@ impl Garden {
     /// Lateral offset of row `row`'s centre line at x. Rows sit symmetric about the curve.
     pub fn row_y(&self, row: usize, x: f32) -> f32 {
         let k = row as f32 - (self.spec.rows as f32 - 1.0) * 0.5;
-        self.curve_y(x) + k * self.spec.row_spacing
+        self.curve_y(x) + k * self.lateral_spacing(x)
+    }
+
+    /// Row spacing measured along y at x: the spacing across the rows divided by the cosine of
+    /// their heading, so that a curved corridor keeps its width (a plain y shift would narrow it
+    /// by cos(heading): 33 % at 48 deg). Exact for straight rows; for curved rows the error is
+    /// about spacing^2 x curvature / 2 (3 cm at 1.5 m from an arc of 40 m radius).
+    fn lateral_spacing(&self, x: f32) -> f32 {
+        match self.spec.curve {
+            RowCurve::Straight => self.spec.row_spacing,
+            _ => self.spec.row_spacing / self.heading(x).cos().max(0.2),
+        }
     }
 
     /// Index of the left row of the camera's corridor (the middle corridor).
@@ -534,13 +545,13 @@ impl Garden {
     pub fn nearest_row(&self, x: f32, y: f32) -> (f32, usize) {
         // row_y with the curve evaluated once (it is the same for both rows).
         let cy = self.curve_y(x);
+        let spacing = self.lateral_spacing(x);
         let row_y = |row: usize| {
             let k = row as f32 - (self.spec.rows as f32 - 1.0) * 0.5;
-            cy + k * self.spec.row_spacing
+            cy + k * spacing
         };
         let rel = y - row_y(0);
-        let k = crate::noise::round(rel / self.spec.row_spacing)
-            .clamp(0.0, (self.spec.rows - 1) as f32);
+        let k = crate::noise::round(rel / spacing).clamp(0.0, (self.spec.rows - 1) as f32);
         let row = k as usize;
         (y - row_y(row), row)
     }
@@ -950,6 +961,39 @@ mod tests {
             let r = g.row_y(g.corridor_left_row() - 1, x);
             assert!((c.y - 0.5 * (l + r)).abs() < 1e-5);
             assert!(l > c.y && r < c.y);
+        }
+    }
+
+    #[test]
+    fn curved_corridors_keep_their_width() {
+        // The shortest distance from a point of one row to the next row's curve (dense
+        // sampling) is the row spacing, also where the rows run at 40+ degrees.
+        for curve in [
+            RowCurve::Arc { radius: 40.0 },
+            RowCurve::SCurve {
+                amplitude: 1.5,
+                wavelength: 30.0,
+            },
+        ] {
+            let spec = GardenSpec {
+                curve,
+                row_length: 28.0,
+                ..GardenSpec::default()
+            };
+            let g = Garden::generate(&spec, 4).unwrap();
+            let (l, r) = (g.corridor_left_row(), g.corridor_left_row() - 1);
+            for x in [2.0f32, 10.0, 20.0, 27.0] {
+                let y = g.row_y(l, x);
+                let d = (0..=20_000)
+                    .map(|i| x - 5.0 + i as f32 * 0.0005)
+                    .map(|u| ((u - x).powi(2) + (g.row_y(r, u) - y).powi(2)).sqrt())
+                    .fold(f32::MAX, f32::min);
+                assert!(
+                    (d - spec.row_spacing).abs() < 0.05,
+                    "{curve:?} at x = {x}: corridor {d} m across, spacing {}",
+                    spec.row_spacing
+                );
+            }
         }
     }
 

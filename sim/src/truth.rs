@@ -187,7 +187,7 @@ mod tests {
             CameraPose {
                 position: Vec3::new(5.0, c0.y, c0.z + 0.6),
                 yaw: 0.0,
-                pitch: 22f32.to_radians(),
+                pitch: 32f32.to_radians(),
                 roll: 0.0,
             },
         )

@@ -305,7 +305,7 @@ fn a_knocked_camera_turns_and_a_gap_removes_plants() {
         },
     )
     .unwrap();
-    let knocked = inj.mount(cam.clone());
+    let knocked = inj.mount(cam);
     assert!((knocked.pose.yaw - cam.pose.yaw - 4f32.to_radians()).abs() < 1e-6);
     assert!((knocked.pose.pitch - cam.pose.pitch - 2f32.to_radians()).abs() < 1e-6);
 

@@ -85,8 +85,11 @@ fn training_reduces_the_loss_and_beats_a_trivial_classifier() {
         let f = frames.iter().find(|f| f.files.name == r.name).unwrap();
         let p = f.plant.iter().filter(|&&p| p).count() as f64 / f.plant.len() as f64;
         let trivial = p.max(1.0 - p);
+        // Frames are mostly soil, so "all soil" already scores ~90 %: the net must make at most
+        // 60 % of the trivial classifier's errors.
+        let bound = 1.0 - 0.6 * (1.0 - trivial);
         assert!(
-            r.fixed > trivial + 0.05 && r.float > trivial + 0.05,
+            r.fixed > bound && r.float > bound,
             "{}: float {:.4} fixed {:.4} trivial {:.4}",
             r.name,
             r.float,
@@ -196,7 +199,10 @@ fn check_report(v: &serde_json::Value, n: usize) {
     let obj = v.as_object().unwrap();
     let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
     keys.sort_unstable();
-    assert_eq!(keys, ["images", "mean", "median", "timing_ns"]);
+    assert_eq!(
+        keys,
+        ["calibration", "images", "mean", "median", "timing_ns"]
+    );
     let images = v["images"].as_array().unwrap();
     assert_eq!(images.len(), n);
     let frac = |x: &serde_json::Value| {
@@ -215,6 +221,7 @@ fn check_report(v: &serde_json::Value, n: usize) {
             k,
             [
                 "angle_err_deg",
+                "confidence",
                 "confident",
                 "match",
                 "name",
