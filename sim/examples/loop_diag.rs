@@ -101,6 +101,15 @@ fn main() {
     if let Some(w) = std::env::var("CLIPW").ok().and_then(|s| s.parse().ok()) {
         cfg.control.clipped_weight = w;
     }
+    if let Some(v) = std::env::var("SIGMA_PER_M")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        cfg.control.sigma_per_m = v;
+    }
+    if let Some(v) = std::env::var("GATE").ok().and_then(|s| s.parse().ok()) {
+        cfg.control.gate_offset = v;
+    }
     let mut d = Diag {
         frames: std::env::var_os("FRAMES").is_some(),
         ..Diag::default()
