@@ -152,6 +152,8 @@ pub struct FrameRecord {
     pub render_s: f32,
     /// Wall time of the detection (s).
     pub detect_s: f32,
+    /// Of `detect_s`, the net, Otsu and noise removal (the rest is the GA and the line).
+    pub segment_s: f32,
 }
 
 /// Things that happen once.
@@ -182,12 +184,19 @@ pub enum LoopEvent {
     },
 }
 
-/// Callbacks for whoever records a run (the Rerun recorder of a later issue, tests).
+/// Callbacks for whoever records a run (the Rerun recorder, tests).
 pub trait LoopObserver {
+    /// Once, after the garden is built and before the first step.
+    fn on_start(&mut self, _garden: &Garden, _cfg: &LoopConfig) {}
     /// After every physics step.
     fn on_step(&mut self, _step: &StepRecord) {}
     /// After every camera frame, with the rendered frame.
     fn on_frame(&mut self, _record: &FrameRecord, _frame: &Frame) {}
+    /// After every camera frame, with the detector's buffers of that frame (grey, masks);
+    /// by default [`LoopObserver::on_frame`].
+    fn on_frame_stages(&mut self, record: &FrameRecord, frame: &Frame, _ws: &Workspace) {
+        self.on_frame(record, frame);
+    }
     /// On every event.
     fn on_event(&mut self, _event: &LoopEvent) {}
 }
@@ -299,6 +308,7 @@ pub fn run(
     let mut ws = Box::new(Workspace::new());
     let mut ga_rng = SplitMix64::new(mix64(scenario.seed ^ 0x6A_0001));
     let events = Events::default();
+    observer.on_start(&world.garden, cfg);
 
     let steps_per_frame = (cfg.physics_hz / cfg.camera_hz).round().max(1.0) as u64;
     let latency_steps = (cfg.latency_s / dt).round() as u64;
@@ -359,8 +369,16 @@ pub fn run(
             let t1 = Instant::now();
             let view = FrameView::new(&frame.rgb, frame.width, frame.height)
                 .map_err(|e| SimError::spec("frame", e.to_string()))?;
-            let det = ws
-                .detect(weights, &view, &cfg.detector, &mut ga_rng, warm.as_ref())
+            // `Workspace::detect` in its two halves, to time them apart.
+            let mut t_seg = t1;
+            let det = cfg
+                .detector
+                .validate()
+                .and_then(|()| ws.segment_and_denoise(weights, &view, &cfg.detector))
+                .and_then(|stats| {
+                    t_seg = Instant::now();
+                    ws.fit(&cfg.detector, stats, &mut ga_rng, warm.as_ref(), None)
+                })
                 .map_err(|e| SimError::spec("detector", e.to_string()))?;
             let share = plant_share(ws.grey(), frame.width, frame.height);
             let t2 = Instant::now();
@@ -418,8 +436,9 @@ pub fn run(
                 lower_plant_share: share,
                 render_s: (t1 - t0).as_secs_f32(),
                 detect_s: (t2 - t1).as_secs_f32(),
+                segment_s: (t_seg - t1).as_secs_f32(),
             };
-            observer.on_frame(&record, &frame);
+            observer.on_frame_stages(&record, &frame, &ws);
             frames += 1;
         }
 

@@ -28,6 +28,9 @@ pub mod metrics;
 pub mod robot;
 pub mod scenario;
 
+// Rerun recordings (the recorder itself only with the `rerun` feature).
+pub mod recording;
+
 // Host tools.
 pub mod dataset;
 pub mod tools;

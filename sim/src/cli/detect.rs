@@ -27,6 +27,8 @@ pub struct Args {
     /// Seed of the GA (per image mixed with its path).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    #[command(flatten)]
+    pub record: goji_sim::recording::RecordArgs,
 }
 
 /// Detects on every image; failures are reported as they happen and make the exit non-zero at
@@ -40,11 +42,48 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         }
         c => c.configs().remove(0).1,
     };
+    a.record.check_available().map_err(ToolError::Option)?;
     let weights = load_weights(a.weights.as_deref())?;
     let mut ws = Box::new(Workspace::new());
     let mut json = Vec::new();
     let mut failed = 0;
-    for path in &a.images {
+    #[cfg(feature = "rerun")]
+    let mut rec = a
+        .record
+        .recorder("goji-detect", goji_viz::FRAME)
+        .map_err(ToolError::Option)?;
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    for (i, path) in a.images.iter().enumerate() {
+        #[cfg(feature = "rerun")]
+        if let Some(r) = rec.as_mut() {
+            // Detects again on the recorder's side (same seed, same line) to get every stage.
+            let recorded = goji_sim::tools::images::load_rgb(path)
+                .and_then(|x| {
+                    goji_sim::tools::detect::to_detector_size(x)
+                        .map(|(rgb, _)| rgb)
+                        .map_err(ToolError::Option)
+                })
+                .map_err(|e| e.to_string())
+                .and_then(|rgb| {
+                    let name = path.to_string_lossy();
+                    let run = (&weights, &cfg, a.seed);
+                    goji_sim::recording::record_still(
+                        r,
+                        i as u32,
+                        &name,
+                        &rgb,
+                        None,
+                        run,
+                        &mut ws,
+                        a.record.rrd_ga,
+                    )
+                });
+            if let Err(e) = recorded {
+                eprintln!("goji: recording {}: {e}", path.display());
+                failed += 1;
+                continue;
+            }
+        }
         match detect_file(path, a.out.as_deref(), &weights, &cfg, a.seed, &mut ws) {
             Ok(d) => {
                 if let Some([w, h]) = d.json.resized_from {
@@ -84,6 +123,10 @@ pub fn run(a: Args) -> Result<(), ToolError> {
                 failed += 1;
             }
         }
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(r) = rec {
+        r.finish().map_err(|e| ToolError::Option(e.to_string()))?;
     }
     if a.json {
         let text =

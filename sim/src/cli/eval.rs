@@ -37,6 +37,9 @@ pub struct Args {
     /// re-fitting the confidence.
     #[arg(long)]
     pub evidence_csv: Option<PathBuf>,
+    /// Recording (of the first config's run, with the overrides above).
+    #[command(flatten)]
+    pub record: goji_sim::recording::RecordArgs,
 }
 
 fn pct(v: f64) -> String {
@@ -129,6 +132,7 @@ fn table(reports: &[(&str, EvalReport)]) {
 
 /// Evaluates and prints.
 pub fn run(a: Args) -> Result<(), ToolError> {
+    a.record.check_available().map_err(ToolError::Option)?;
     let choice: ConfigChoice = a.config.parse()?;
     let split: Split = a.split.parse()?;
     let weights = load_weights(a.weights.as_deref())?;
@@ -140,6 +144,7 @@ pub fn run(a: Args) -> Result<(), ToolError> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut reports = Vec::new();
+    let mut effective = Vec::new();
     for (name, cfg) in &configs {
         let mut cfg = *cfg;
         if let Some(r) = a.closing_radius {
@@ -152,8 +157,25 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         }
         let r = evaluate(&frames, &weights, &cfg, a.seed, &mut || bar.inc(1))?;
         reports.push((*name, r));
+        effective.push(cfg);
     }
     bar.finish_and_clear();
+    #[cfg(feature = "rerun")]
+    if let (Some(mut rec), Some(cfg)) = (
+        a.record
+            .recorder("goji-eval", goji_viz::FRAME)
+            .map_err(ToolError::Option)?,
+        effective.first(),
+    ) {
+        goji_sim::recording::record_dataset(
+            &mut rec,
+            &frames,
+            (&weights, cfg, a.seed),
+            a.record.rrd_ga,
+        )
+        .and_then(|()| rec.finish().map_err(|e| e.to_string()))
+        .map_err(ToolError::Option)?;
+    }
     if let (Some(p), Some((_, r))) = (&a.evidence_csv, reports.last()) {
         let rows: Vec<_> = r
             .images

@@ -106,6 +106,8 @@ pub struct Args {
     pub threads: usize,
     #[command(flatten)]
     pub opts: ScenarioArgs,
+    #[command(flatten)]
+    pub record: goji_sim::recording::RecordArgs,
 }
 
 /// Runs one scenario and prints its summary.
@@ -113,6 +115,21 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let scenario = Scenario::preset(&a.scenario, a.seed)?.with_options(&a.opts.options(a.speed))?;
     let weights = a.opts.load_weights()?;
     let cfg = a.opts.config(a.threads);
+    a.record.check_available()?;
+    if a.record.rrd_ga {
+        return Err("--rrd-ga is for detect and eval (the loop records no GA run)".into());
+    }
+    #[cfg(feature = "rerun")]
+    let s = match a.record.recorder("goji-sim", goji_viz::SIM_TIME)? {
+        Some(rec) => {
+            let mut obs = goji_sim::recording::LoopRecorder::new(rec);
+            let s = closed_loop::run(&scenario, &weights, &cfg, &mut obs);
+            obs.finish()?;
+            s?
+        }
+        None => closed_loop::run(&scenario, &weights, &cfg, &mut NoObserver)?,
+    };
+    #[cfg(not(feature = "rerun"))]
     let s = closed_loop::run(&scenario, &weights, &cfg, &mut NoObserver)?;
     if a.json {
         println!("{}", serde_json::to_string(&s)?);

@@ -1,19 +1,13 @@
-//! Rerun recordings of simulator runs: the [`LoopObserver`] that feeds a [`goji_viz::Recorder`],
-//! the conversions from the simulator's types (Rapier vectors, poses, garden) to goji-viz's
-//! plain ones, and the `--rrd FILE` / `--connect [ADDR]` options the CLI commands share.
-//!
-//! Time: physics-step data (robot pose, cross-track, heading error, commands, events) sits on
-//! `sim_time` only; camera-frame data (every `camera/…` stage, the robot camera, the driven
-//! track, fitness, timings) on `frame` and `sim_time`. The recorder flushes every
-//! [`goji_viz::DEFAULT_FLUSH_EVERY`] frames, so a killed run keeps all frames before the last
-//! flush.
-
-use std::path::PathBuf;
+//! The Rerun half of [`crate::recording`] (feature `rerun`): the [`LoopObserver`] that feeds a
+//! [`goji_viz::Recorder`], the conversions from the simulator's types to goji-viz's plain ones,
+//! and the recording of still images and datasets.
 
 use goji_core::rng::SplitMix64;
 use goji_core::weights::Weights;
 use goji_core::{Detection, DetectorConfig, FrameView, Workspace};
 use goji_viz::{CameraImage, GardenScene, Ground, Level, Pinhole, Pose3, Recorder, Shrub, Sink};
+
+use super::RecordArgs;
 
 use crate::camera::{CameraPose, Intrinsics, Vec3};
 use crate::closed_loop::{FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
@@ -27,22 +21,6 @@ use crate::truth::LinePoint;
 
 /// JPEG quality of the recorded camera frames (raw RGB would be ~260 KB a frame).
 pub const JPEG_QUALITY: u8 = 90;
-
-/// The recording options of `goji sim`, `goji detect` and `goji eval`.
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct RecordArgs {
-    /// Record a Rerun .rrd file of the run (every stage, world, metrics, events).
-    #[arg(long, value_name = "FILE")]
-    pub rrd: Option<PathBuf>,
-    /// Stream the recording to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy;
-    /// ADDR may be HOST:PORT or a full URL).
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "")]
-    pub connect: Option<String>,
-    /// With --rrd/--connect on detect and eval: also record each frame's GA best fitness per
-    /// generation (`ga/best_fitness` on the `ga_generation` timeline).
-    #[arg(long)]
-    pub rrd_ga: bool,
-}
 
 impl RecordArgs {
     /// The sink asked for, if any (`--rrd` and `--connect` together are refused).
@@ -104,8 +82,9 @@ pub fn pinhole(i: &Intrinsics) -> Pinhole {
     }
 }
 
-/// The viewer's garden: shrubs as ellipsoids, the terrain (every `stride`-th vertex, at most
-/// ~200 along x), the row centre every 0.2 m, and the chassis box.
+/// The viewer's garden: shrubs as ellipsoids, the terrain under the rows and 1 m around them
+/// (every `stride`-th vertex, at most ~200 along x), the row centre every 0.2 m, and the
+/// chassis box.
 pub fn garden_scene(g: &Garden, cfg: &LoopConfig) -> GardenScene {
     let shrubs = g
         .plants
@@ -117,17 +96,44 @@ pub fn garden_scene(g: &Garden, cfg: &LoopConfig) -> GardenScene {
         })
         .collect();
     let t = &g.terrain;
-    let stride = t.nx.div_ceil(200).max(1);
-    let (nx, ny) = (t.nx.div_ceil(stride), t.ny.div_ceil(stride));
+    // Only the terrain under the rows and 1 m around them: the whole terrain is several times
+    // the garden, and the 3D view frames everything it holds, so the robot was a speck.
+    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+    for p in &g.plants {
+        lo = [
+            lo[0].min(p.base.x - p.radius),
+            lo[1].min(p.base.y - p.radius),
+        ];
+        hi = [
+            hi[0].max(p.base.x + p.radius),
+            hi[1].max(p.base.y + p.radius),
+        ];
+    }
+    let last = |n: usize| n.saturating_sub(1) as f32;
+    let cells = |v: f32, v0: f32, n: usize| ((v - v0) / t.cell).clamp(0.0, last(n));
+    let (i0, i1, j0, j1) = if g.plants.is_empty() {
+        (0, t.nx.saturating_sub(1), 0, t.ny.saturating_sub(1))
+    } else {
+        (
+            cells(lo[0] - 1.0, t.x0, t.nx).floor() as usize,
+            cells(hi[0] + 1.0, t.x0, t.nx).ceil() as usize,
+            cells(lo[1] - 1.0, t.y0, t.ny).floor() as usize,
+            cells(hi[1] + 1.0, t.y0, t.ny).ceil() as usize,
+        )
+    };
+    let (span_x, span_y) = (i1 - i0 + 1, j1 - j0 + 1);
+    let stride = span_x.div_ceil(200).max(1);
+    let (nx, ny) = (span_x.div_ceil(stride), span_y.div_ceil(stride));
     let mut heights = Vec::with_capacity(nx * ny);
     for j in 0..ny {
         for i in 0..nx {
-            let (ii, jj) = ((i * stride).min(t.nx - 1), (j * stride).min(t.ny - 1));
+            let ii = (i0 + i * stride).min(t.nx.saturating_sub(1));
+            let jj = (j0 + j * stride).min(t.ny.saturating_sub(1));
             heights.push(t.heights.get(jj * t.nx + ii).copied().unwrap_or(0.0));
         }
     }
     let ground = (nx >= 2 && ny >= 2).then(|| Ground {
-        origin: [t.x0, t.y0],
+        origin: [t.x0 + i0 as f32 * t.cell, t.y0 + j0 as f32 * t.cell],
         cell: t.cell * stride as f32,
         nx,
         ny,
@@ -419,7 +425,8 @@ pub fn record_dataset(
             .as_ref()
             .and_then(|t| crate::tools::eval::line_errors(&det, t, l.rgb.height))
         {
-            rec.scalar("angle_err_deg", angle).map_err(|e| e.to_string())?;
+            rec.scalar("angle_err_deg", angle)
+                .map_err(|e| e.to_string())?;
             rec.scalar("offset_err_px", offset)
                 .map_err(|e| e.to_string())?;
         }

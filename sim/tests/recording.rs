@@ -124,7 +124,15 @@ fn a_closed_loop_recording_has_one_row_per_step_and_frame() {
 fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
     let path = tmp("killed.rrd");
     let mut child = Command::new(env!("CARGO_BIN_EXE_goji"))
-        .args(["sim", "--scenario", "straight", "--length", "30", "--threads", "2"])
+        .args([
+            "sim",
+            "--scenario",
+            "straight",
+            "--length",
+            "30",
+            "--threads",
+            "2",
+        ])
         .arg("--rrd")
         .arg(&path)
         .stdout(Stdio::null())
@@ -138,11 +146,17 @@ fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
             child.try_wait().unwrap().is_none(),
             "the 30 m run ended before it was killed"
         );
-        assert!(start.elapsed() < Duration::from_secs(600), "no frames after 10 min");
+        assert!(
+            start.elapsed() < Duration::from_secs(600),
+            "no frames after 10 min"
+        );
         if !path.exists() {
             continue;
         }
-        let frames = read_rrd(&path).unwrap().times("camera/image", FRAME).to_vec();
+        let frames = read_rrd(&path)
+            .unwrap()
+            .times("camera/image", FRAME)
+            .to_vec();
         // Two flushes (every 10 frames) out: kill it.
         if frames.len() >= 2 * goji_viz::DEFAULT_FLUSH_EVERY as usize {
             break frames;
@@ -162,7 +176,12 @@ fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
     assert_eq!(frames, &(0..frames.len() as i64).collect::<Vec<_>>()[..]);
     let flushed = frames.len() / goji_viz::DEFAULT_FLUSH_EVERY as usize
         * goji_viz::DEFAULT_FLUSH_EVERY as usize;
-    for e in ["camera/soil", "camera/octagon", "camera/line", "world/robot/camera"] {
+    for e in [
+        "camera/soil",
+        "camera/octagon",
+        "camera/line",
+        "world/robot/camera",
+    ] {
         let t = c.times(e, FRAME);
         assert!(
             t.len() >= flushed.min(frames.len()) * if e == "world/robot/camera" { 3 } else { 1 },
