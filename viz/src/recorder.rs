@@ -8,9 +8,10 @@ use goji_core::line::NavLine;
 use goji_core::octagon::{ONE_PX, Octagon};
 use goji_core::{Detection, Mask};
 use rerun::RecordingStream;
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView, Spatial3DView,
-    TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
+    SelectionPanel, Spatial2DView, Spatial3DView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 use crate::scene::{CameraImage, GardenScene, Pinhole, Pose3};
@@ -103,7 +104,7 @@ const ROW_CENTRE: [u8; 3] = [40, 220, 255];
 /// Segmentation classes of `camera/soil`: what noise removal did to the Otsu output.
 pub const SOIL_CLASSES: [(u16, &str, [u8; 4]); 4] = [
     (0, "plant", [0, 0, 0, 0]),
-    (1, "soil", [90, 160, 255, 255]),
+    (1, "soil", [90, 160, 255, 120]),
     (2, "plant speck made soil", [255, 0, 255, 255]),
     (3, "soil speck removed", [255, 255, 255, 255]),
 ];
@@ -129,8 +130,10 @@ impl std::fmt::Debug for Recorder {
     }
 }
 
-/// The viewer layout: camera view with overlays, the net and Otsu stages, the 3D world, the
-/// time series and the events, all at once; the time panel opens on `timeline`.
+/// The viewer layout: camera view with overlays, the net and Otsu stages, the 3D world, one
+/// small plot per quantity (a shared axis hid centimetres of cross-track under a 0–255
+/// confidence) and the events, all at once; side panels collapsed; the time panel opens on
+/// `timeline`, following the latest data (a finished file opens on its last frame).
 pub fn blueprint(timeline: &str) -> Blueprint {
     let camera = Spatial2DView::new("camera")
         .with_origin("/camera")
@@ -145,7 +148,26 @@ pub fn blueprint(timeline: &str) -> Blueprint {
         .with_origin("/camera")
         .with_contents(["/camera/otsu", "/camera/edges", "/camera/line"]);
     let world = Spatial3DView::new("world").with_origin("/world");
-    let metrics = TimeSeriesView::new("metrics").with_origin("/metrics");
+    let plot = |name: &str, contents: &[&str]| {
+        ContainerLike::from(
+            TimeSeriesView::new(name)
+                .with_origin("/metrics")
+                .with_contents(contents.iter().copied()),
+        )
+    };
+    let metrics: ContainerLike = Grid::new([
+        plot("cross-track (m)", &["/metrics/cross_track_m"]),
+        plot("heading error (°)", &["/metrics/heading_error_deg"]),
+        plot(
+            "line error (px)",
+            &["/metrics/line_error_px", "/metrics/offset_err_px"],
+        ),
+        plot("fitness (IoU)", &["/metrics/fitness"]),
+        plot("confidence", &["/metrics/confidence"]),
+        plot("stage times (ms)", &["/metrics/time/**"]),
+    ])
+    .with_grid_columns(3)
+    .into();
     let events = TextLogView::new("events").with_origin("/events");
     let left: ContainerLike = Vertical::new([
         ContainerLike::from(camera),
@@ -153,16 +175,18 @@ pub fn blueprint(timeline: &str) -> Blueprint {
     ])
     .with_row_shares([0.6, 0.4])
     .into();
-    let right: ContainerLike = Vertical::new([
-        ContainerLike::from(world),
-        ContainerLike::from(metrics),
-        ContainerLike::from(events),
-    ])
-    .with_row_shares([0.5, 0.3, 0.2])
-    .into();
+    let right: ContainerLike = Vertical::new([ContainerLike::from(world), metrics, events.into()])
+        .with_row_shares([0.45, 0.4, 0.15])
+        .into();
     Blueprint::new(Horizontal::new([left, right]))
         .with_auto_views(false)
-        .with_time_panel(TimePanel::new().with_timeline(timeline))
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline(timeline)
+                .with_play_state(PlayState::Following),
+        )
 }
 
 impl Recorder {
