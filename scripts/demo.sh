@@ -8,11 +8,13 @@ cd "$(dirname "$0")/.."
 out=${OUT:-out}
 mkdir -p "$out"
 
-cargo build --release --locked -p goji-sim --bin goji
+# With Rerun (goji-viz): the closed-loop run writes a recording. A first build compiles
+# ~400 more crates for it (README, "Visual debugging").
+cargo build --release --locked -p goji-sim --features rerun --bin goji
 goji="${CARGO_TARGET_DIR:-target}/release/goji"
 
-echo "== closed loop: default scenario"
-"$goji" sim --scenario straight --seed 1 --length 10
+echo "== closed loop: default scenario (recording: $out/closed-loop.rrd; look at it with: rerun $out/closed-loop.rrd)"
+"$goji" sim --scenario straight --seed 1 --length 10 --rrd "$out/closed-loop.rrd"
 
 echo; echo "== the paper's split, simulated (1-100 train, 101-120 test)"
 "$goji" dataset "$out/paper-split" --paper-split --seed 1
