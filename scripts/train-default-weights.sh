@@ -25,6 +25,6 @@ GOJI="$TARGET/release/goji"
 rm -rf "$DATA"
 "$GOJI" dataset "$DATA" --paper-split --seed 1 --threads 2
 "$GOJI" train "$DATA" --out core/src/default_weights.bin --plot "$DATA/default_weights.loss.png" \
-  --split train --epochs 30 --pixels-per-image 2000 --balanced true \
+  --split train --epochs 40 --pixels-per-image 4000 --balanced true \
   --learning-rate 0.02 --momentum 0.9 --seed 1
 sha256sum core/src/default_weights.bin

@@ -21,6 +21,7 @@ pub mod denoise;
 pub mod label;
 pub mod morph;
 // Stage 3 and 4: template fit and navigation line.
+pub mod edges;
 pub mod ga;
 pub mod line;
 pub mod octagon;

@@ -9,6 +9,7 @@ use core::fmt;
 use rand_core::RngCore;
 
 use crate::denoise::{self, DenoiseStats};
+use crate::edges::{EdgeConfig, edge_fit};
 use crate::ga::{Ga, GaConfig};
 use crate::label::Labeler;
 use crate::line::NavLine;
@@ -30,6 +31,9 @@ pub struct DetectorConfig {
     pub ga: GaConfig,
     /// Pattern search after the GA (`None`: the paper's GA result as is).
     pub refine: Option<RefineConfig>,
+    /// Read the line from the corridor's edges (`None`: the octagon's midline,
+    /// as the paper).
+    pub edges: Option<EdgeConfig>,
     /// Below this best IoU (×65536) the frame has no line.
     pub min_fitness_q16: u32,
     /// Soil must cover at least this share of the frame (×65536).
@@ -45,15 +49,17 @@ impl DetectorConfig {
         closing_radius: 8,
         ga: GaConfig::PAPER,
         refine: None,
+        edges: None,
         min_fitness_q16: 39_322, // 0.60
         min_soil_q16: 1_966,     // 3 %
         min_confidence: 64,
     };
-    /// The project's default: the paper plus elitism and a local polish of
-    /// the GA's best octagon.
+    /// The project's default: the paper plus elitism, a local polish of the
+    /// GA's best octagon, and the line read from the corridor's edges.
     pub const DEFAULT: DetectorConfig = DetectorConfig {
         ga: GaConfig::DEFAULT,
         refine: Some(RefineConfig::DEFAULT),
+        edges: Some(EdgeConfig::DEFAULT),
         ..DetectorConfig::PAPER
     };
 
@@ -145,6 +151,15 @@ pub struct Evidence {
     /// IoU gained by the polish (×65536): a large gain says the GA had not
     /// converged.
     pub polish_gain_q16: u32,
+    /// Whether the line came from the corridor's edges (else the octagon).
+    pub edge_line: bool,
+    /// Edge rows kept by each side's fit (left, right).
+    pub edge_inliers: [u16; 2],
+    /// Median residual of each side's fit (Q6 px): ragged edges are doubtful.
+    pub edge_spread_q6: [u32; 2],
+    /// How far the edge line lies from the octagon's midline: |top| + |bottom|
+    /// column differences (Q6 px); 0 without an edge line.
+    pub line_shift_q6: u32,
 }
 
 impl Evidence {
@@ -191,6 +206,7 @@ impl Evidence {
             kink_q6,
             clipped,
             polish_gain_q16: fit_q16.saturating_sub(ga_fit_q16),
+            ..Evidence::default()
         }
     }
 }
@@ -429,7 +445,9 @@ impl Workspace {
             result.fitness = r.fitness;
             result.evaluations = result.evaluations.saturating_add(r.evaluations);
         }
-        let line = NavLine::from_octagon(&result.best, geometry.height());
+        let oct_line = NavLine::from_octagon(&result.best, geometry.height());
+        let edges = cfg.edges.map(|ec| edge_fit(&self.soil, &result.best, &ec));
+        let line = edges.and_then(|e| e.line).unwrap_or(oct_line);
         let fit_q16 = result.fitness.q16();
         let no_line = if !is_corridor(&result.best, geometry) {
             Some(NoLine::Implausible)
@@ -438,15 +456,26 @@ impl Workspace {
         } else {
             None
         };
-        let evidence = Evidence::of_fit(
+        let mut evidence = Evidence::of_fit(
             &result.best,
-            &line,
+            &oct_line,
             fit_q16,
             ga_fit_q16,
             soil_q16.min(1 << 16) as u32,
             &stats.otsu,
             geometry.width(),
         );
+        if let Some(e) = &edges {
+            evidence.edge_line = e.line.is_some();
+            evidence.edge_inliers = [e.left.inliers, e.right.inliers];
+            evidence.edge_spread_q6 = [e.left.spread_q6, e.right.spread_q6];
+            let d = |k: usize| {
+                let a = line.cols_q6.get(k).copied().unwrap_or(0);
+                let b = oct_line.cols_q6.get(k).copied().unwrap_or(0);
+                a.abs_diff(b)
+            };
+            evidence.line_shift_q6 = d(0).saturating_add(d(3));
+        }
         let confidence = confidence(&evidence, cfg.min_fitness_q16, no_line.is_none());
         let no_line = match no_line {
             None if confidence < cfg.min_confidence => Some(NoLine::PoorFit),

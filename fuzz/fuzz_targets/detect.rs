@@ -9,6 +9,7 @@
 #![no_main]
 
 use goji_core::frame::{MIN_HEIGHT, MIN_WIDTH};
+use goji_core::edges::EdgeConfig;
 use goji_core::ga::{EarlyStop, GaConfig};
 use goji_core::net::Subsample;
 use goji_core::octagon::{ONE_PX, Octagon};
@@ -102,6 +103,17 @@ fn config_from(inp: &mut Input) -> DetectorConfig {
         cfg.ga.crossover_q16 = inp.u32() % 70_000;
         cfg.ga.mutation_q16 = inp.u32() % 70_000;
         cfg.ga.min_q6 = inp.u32() as i32 % 100_000;
+    }
+    if flags & 2 != 0 {
+        // The edge reading with any knobs, or none (the octagon's midline).
+        cfg.edges = match inp.u8() {
+            0 => None,
+            g => Some(EdgeConfig {
+                merge_gap: g,
+                iterations: inp.u8() % 12,
+                min_points_div: inp.u8(),
+            }),
+        };
     }
     if flags & 16 != 0 {
         cfg.ga.early_stop = Some(EarlyStop {

@@ -770,6 +770,30 @@ impl Garden {
                     plant,
                 });
             }
+            // The outer skirt: shoot tips hang to the ground at the crown's edge, so from
+            // below the canopy the plant column meets the soil at the canopy's footprint.
+            for side in [-1.0f32, 1.0] {
+                for k in [-1.0f32, 0.0, 1.0] {
+                    let lr = radius * r.range(0.36, 0.44);
+                    let c = base
+                        + Vec3::new(
+                            k * plant_spacing * 0.33 + r.range(-0.05, 0.05),
+                            side * (radius - lr) * r.range(0.95, 1.0),
+                            lr * r.range(0.05, 0.25),
+                        );
+                    self.blobs.push(Blob {
+                        centre: c,
+                        radius: lr,
+                        colour: [
+                            leaf_colour[0] * 0.85,
+                            leaf_colour[1] * 0.85,
+                            leaf_colour[2] * 0.85,
+                        ],
+                        gap: 0.2,
+                        plant,
+                    });
+                }
+            }
             let n_skirt = 70 + r.below(30) as usize;
             for _ in 0..n_skirt {
                 let a = r.range(0.0, std::f32::consts::TAU);

@@ -167,7 +167,7 @@ pub fn table(c: &Calibration) -> String {
 }
 
 /// Header of [`evidence_csv`].
-pub const CSV_HEADER: &str = "name,confidence,confident,no_line,angle_err_deg,offset_err_px,fit_q16,soil_q16,separability_q16,valley_q16,chord0_q6,chord1_q6,chord2_q6,chord3_q6,narrowing_q6,kink_q6,clipped,polish_gain_q16";
+pub const CSV_HEADER: &str = "name,confidence,confident,no_line,angle_err_deg,offset_err_px,fit_q16,soil_q16,separability_q16,valley_q16,chord0_q6,chord1_q6,chord2_q6,chord3_q6,narrowing_q6,kink_q6,clipped,polish_gain_q16,edge_line,edge_inliers_left,edge_inliers_right,edge_spread_left_q6,edge_spread_right_q6,line_shift_q6";
 
 /// One CSV row per frame: name, confidence, whether confident, the no-line reason (empty for a
 /// line), the errors (empty without a true line) and the evidence.
@@ -179,7 +179,7 @@ pub fn evidence_csv(rows: &[(String, Sample, Option<NoLine>, Evidence)]) -> Stri
             (format!("{a:.4}"), format!("{o:.3}"))
         });
         out += &format!(
-            "{name},{},{},{},{a},{o},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{name},{},{},{},{a},{o},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             s.confidence,
             u8::from(s.confident),
             no_line.map_or_else(String::new, |w| w.to_string()),
@@ -194,7 +194,13 @@ pub fn evidence_csv(rows: &[(String, Sample, Option<NoLine>, Evidence)]) -> Stri
             e.narrowing_q6,
             e.kink_q6,
             e.clipped,
-            e.polish_gain_q16
+            e.polish_gain_q16,
+            u8::from(e.edge_line),
+            e.edge_inliers[0],
+            e.edge_inliers[1],
+            e.edge_spread_q6[0],
+            e.edge_spread_q6[1],
+            e.line_shift_q6
         );
     }
     out

@@ -1,0 +1,329 @@
+//! Stage 4, the default way: the navigation line from the corridor's two
+//! edges instead of the octagon's four chord midpoints.
+//!
+//! Why: seen from below the canopy the soil spans the whole image width near
+//! the bottom, so the octagon's lower chords run from border to border and
+//! their midpoints sit at the image centre whatever the robot's offset. The
+//! plant/soil edges that *are* visible carry the row's position: each image
+//! row maps to a ground line of constant depth, the projection along it is
+//! affine, so the image midpoint of the two edges is the image of the ground
+//! midpoint. Straight edges give a straight centre line, and a line can be
+//! read below the rows where an edge leaves the image.
+//!
+//! How: for every row, the soil run that overlaps the octagon's template row
+//! most (runs split by plant pieces shorter than `merge_gap` joined); its ends
+//! are edge points unless they touch the image border. Each side gets a
+//! least-squares line `x = a·row + b`, refitted `iterations` times on the
+//! points within `max(5/2 · median residual, 2 px)` of the last fit. The
+//! navigation line is the mean of the two sides. All integer; the per-row
+//! edges live on the stack (2 × [`MAX_HEIGHT`] `i16`).
+
+use crate::line::NavLine;
+use crate::octagon::{FRAC_BITS, ONE_PX, Octagon};
+use crate::{MAX_HEIGHT, Mask};
+
+/// Knobs of the edge reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EdgeConfig {
+    /// Plant pieces shorter than this (px) inside a row's soil do not split it.
+    pub merge_gap: u8,
+    /// Re-fits on the inliers of the previous fit.
+    pub iterations: u8,
+    /// A side needs at least `height / min_points_div` inlier rows.
+    pub min_points_div: u8,
+}
+
+impl EdgeConfig {
+    pub const DEFAULT: EdgeConfig = EdgeConfig {
+        merge_gap: 10,
+        iterations: 4,
+        min_points_div: 6,
+    };
+}
+
+/// One side's fit: `x(row) = (sc·den + num·(n·row − sr)) / (n·den)` px.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SideFit {
+    /// Rows where this side's edge is inside the image.
+    pub points: u16,
+    /// Rows kept by the last re-fit.
+    pub inliers: u16,
+    /// Median absolute residual of the kept rows (Q6 px): how straight the edge is.
+    pub spread_q6: u32,
+    num: i128,
+    den: i128,
+    sc: i128,
+    sr: i128,
+    n: i128,
+}
+
+impl SideFit {
+    /// Numerator and denominator of the column at `row` (px); `den > 0`.
+    fn at(&self, row: i128) -> (i128, i128) {
+        (
+            self.sc * self.den + self.num * (self.n * row - self.sr),
+            self.n * self.den,
+        )
+    }
+
+    fn usable(&self) -> bool {
+        self.den > 0 && self.n > 1
+    }
+}
+
+/// Both sides and, when both are usable, the centre line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EdgeFit {
+    pub left: SideFit,
+    pub right: SideFit,
+    /// `None` when a side has too few rows: keep the octagon's midline.
+    pub line: Option<NavLine>,
+}
+
+/// `round(p / q)` half up, `q > 0`.
+fn div_round(p: i128, q: i128) -> i128 {
+    (2 * p + q).div_euclid(2 * q)
+}
+
+/// The soil run of row `y` (ends as `[start, end)`) that overlaps `lo..hi`
+/// most, runs closer than `gap` joined; `None` if none overlaps.
+fn best_run(soil: &Mask, y: usize, lo: usize, hi: usize, gap: usize) -> Option<(usize, usize)> {
+    let w = soil.width();
+    let mut best: Option<(usize, usize, usize)> = None;
+    let mut cur: Option<(usize, usize)> = None;
+    let mut x = 0;
+    let close = |run: (usize, usize), best: &mut Option<(usize, usize, usize)>| {
+        let overlap = run.1.min(hi).saturating_sub(run.0.max(lo));
+        if overlap > 0 && best.is_none_or(|b| overlap > b.2) {
+            *best = Some((run.0, run.1, overlap));
+        }
+    };
+    while x < w {
+        if !soil.get(x, y) {
+            x += 1;
+            continue;
+        }
+        let start = x;
+        while x < w && soil.get(x, y) {
+            x += 1;
+        }
+        cur = match cur {
+            Some((s, e)) if start - e < gap => Some((s, x)),
+            Some(run) => {
+                close(run, &mut best);
+                Some((start, x))
+            }
+            None => Some((start, x)),
+        };
+    }
+    if let Some(run) = cur {
+        close(run, &mut best);
+    }
+    best.map(|(s, e, _)| (s, e))
+}
+
+/// Sentinel for "no edge in this row".
+const NONE: i16 = i16::MIN;
+
+/// Robust line through the rows of `edge` that hold a point.
+fn fit_side(edge: &[i16], cfg: &EdgeConfig, min_points: usize) -> SideFit {
+    let points = edge.iter().filter(|&&v| v != NONE).count();
+    let mut fit = SideFit {
+        points: points as u16,
+        ..SideFit::default()
+    };
+    if points < min_points.max(2) {
+        return fit;
+    }
+    let mut residual = [0u32; MAX_HEIGHT];
+    // Start from every point; then keep those near the previous line.
+    let mut threshold_q6: Option<i128> = None;
+    for _ in 0..=cfg.iterations {
+        let (mut n, mut sr, mut sc, mut srr, mut src) = (0i128, 0i128, 0i128, 0i128, 0i128);
+        for (y, &v) in edge.iter().enumerate() {
+            if v == NONE {
+                continue;
+            }
+            let (r, c) = (y as i128, i128::from(v));
+            if let Some(t) = threshold_q6 {
+                let (p, q) = fit.at(r);
+                // |c − p/q| in Q6 px, compared without division.
+                if ((c * q - p) << FRAC_BITS).abs() > t * q {
+                    continue;
+                }
+            }
+            n += 1;
+            sr += r;
+            sc += c;
+            srr += r * r;
+            src += r * c;
+        }
+        let den = n * srr - sr * sr;
+        if n < min_points.max(2) as i128 || den <= 0 {
+            // Too few inliers: keep the last good fit, if any.
+            break;
+        }
+        fit.num = n * src - sr * sc;
+        fit.den = den;
+        fit.sc = sc;
+        fit.sr = sr;
+        fit.n = n;
+        fit.inliers = n as u16;
+        // Median absolute residual (Q6) over every point, for the next threshold.
+        let mut k = 0;
+        for (y, &v) in edge.iter().enumerate() {
+            if v == NONE {
+                continue;
+            }
+            let (p, q) = fit.at(y as i128);
+            let res = div_round(((i128::from(v) * q - p) << FRAC_BITS).abs(), q);
+            if let Some(slot) = residual.get_mut(k) {
+                *slot = res.min(i128::from(u32::MAX)) as u32;
+                k += 1;
+            }
+        }
+        let Some(res) = residual.get_mut(..k) else {
+            break;
+        };
+        let mid = k / 2;
+        res.select_nth_unstable(mid);
+        let median = res.get(mid).copied().unwrap_or(0);
+        fit.spread_q6 = median;
+        threshold_q6 = Some((i128::from(median) * 5 / 2).max(2 << FRAC_BITS));
+    }
+    if usize::from(fit.inliers) < min_points {
+        fit.den = 0;
+    }
+    fit
+}
+
+/// Reads both edges of `soil` guided by `guide`'s template rows.
+pub fn edge_fit(soil: &Mask, guide: &Octagon, cfg: &EdgeConfig) -> EdgeFit {
+    let (w, h) = (soil.width(), soil.height().min(MAX_HEIGHT));
+    let mut left = [NONE; MAX_HEIGHT];
+    let mut right = [NONE; MAX_HEIGHT];
+    for y in 0..h {
+        let (lo, hi) = guide.bounds(y, h);
+        let lo = (lo.max(-1) + 1) as usize;
+        let hi = hi.clamp(0, w as i32) as usize;
+        if let Some((s, e)) = best_run(soil, y, lo, hi, usize::from(cfg.merge_gap))
+            && let (Some(l), Some(r)) = (left.get_mut(y), right.get_mut(y))
+        {
+            if s > 0 {
+                *l = s as i16;
+            }
+            if e < w {
+                *r = e as i16;
+            }
+        }
+    }
+    let min_points = h / usize::from(cfg.min_points_div.max(1));
+    let (left, right) = (
+        fit_side(left.get(..h).unwrap_or(&[]), cfg, min_points),
+        fit_side(right.get(..h).unwrap_or(&[]), cfg, min_points),
+    );
+    let line = (left.usable() && right.usable()).then(|| {
+        let mut line = NavLine::from_octagon(&Octagon::default(), h);
+        for (col, &row) in line.cols_q6.iter_mut().zip(&line.rows) {
+            let (pl, ql) = left.at(i128::from(row));
+            let (pr, qr) = right.at(i128::from(row));
+            // (pl/ql + pr/qr) / 2 in Q6. Edges are pixel boundaries; the line
+            // is in pixel-index columns like the octagon's (pixel x is column
+            // x, its left boundary x − ½), hence the half pixel.
+            let v =
+                div_round((pl * qr + pr * ql) << (FRAC_BITS - 1), ql * qr) - i128::from(ONE_PX / 2);
+            *col = v.clamp(i128::from(i32::MIN), i128::from(i32::MAX)) as i32;
+        }
+        line
+    });
+    EdgeFit { left, right, line }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Geometry;
+
+    /// A corridor with straight edges `x = l0 + dl·y` and `x = r0 + dr·y`.
+    fn corridor(w: usize, h: usize, edge: impl Fn(usize) -> (i32, i32)) -> Mask {
+        let mut m = Mask::new(Geometry::new(w, h).unwrap());
+        for y in 0..h {
+            let (l, r) = edge(y);
+            for x in 0..w {
+                m.set(x, y, (x as i32) >= l && (x as i32) < r);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn reads_a_centre_line_below_the_visible_edges() {
+        // Edges leave the image near the bottom; their mean is col 180 + y/4.
+        let m = corridor(416, 208, |y| {
+            let y = y as i32;
+            (150 - y, 210 + y + y / 2)
+        });
+        let guide = Octagon::from_px([100, 300, 415, 415, 415, 0, 0, 0]);
+        let f = edge_fit(&m, &guide, &EdgeConfig::DEFAULT);
+        let line = f.line.expect("both sides");
+        assert_eq!(f.left.points, 150);
+        assert_eq!(f.right.points, 138);
+        assert_eq!(f.left.spread_q6, 0);
+        for (&row, &col) in line.rows.iter().zip(&line.cols_q6) {
+            // x_l = 150 − y, x_r ≈ 210 + 1.5 y → mean 180 + y/4 (± rounding of
+            // y/2) as boundaries, half a pixel less as pixel-index columns.
+            let want = (179.5 + f64::from(row) / 4.0) * 64.0;
+            assert!(
+                (f64::from(col) - want).abs() <= 32.0,
+                "row {row}: {col} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn ignores_a_bite_out_of_one_edge() {
+        // A straight corridor 100..300 with a 40-px plant bulge over rows 50..70.
+        let m = corridor(416, 208, |y| {
+            if (50..70).contains(&y) {
+                (140, 300)
+            } else {
+                (100, 300)
+            }
+        });
+        let guide = Octagon::from_px([100, 300, 300, 300, 300, 100, 100, 100]);
+        let f = edge_fit(&m, &guide, &EdgeConfig::DEFAULT);
+        let line = f.line.expect("both sides");
+        // Soil pixels 100..=299: centre column 199.5.
+        assert_eq!(line.cols_q6, [199 * 64 + 32; 4]);
+        assert_eq!(f.left.inliers, 188);
+    }
+
+    #[test]
+    fn one_side_missing_gives_no_line() {
+        let m = corridor(416, 208, |y| (120 + y as i32 / 3, 416));
+        let guide = Octagon::from_px([100, 415, 415, 415, 415, 100, 100, 100]);
+        let f = edge_fit(&m, &guide, &EdgeConfig::DEFAULT);
+        assert_eq!(f.right.points, 0);
+        assert!(f.line.is_none());
+        let empty = Mask::new(Geometry::DEFAULT);
+        assert!(
+            edge_fit(&empty, &guide, &EdgeConfig::DEFAULT)
+                .line
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn short_plant_pieces_do_not_split_the_corridor() {
+        // A weed (4 px) in the middle of every row: still one corridor 100..300.
+        let mut m = corridor(416, 208, |_| (100, 300));
+        for y in 0..208 {
+            for x in 198..202 {
+                m.set(x, y, false);
+            }
+        }
+        let guide = Octagon::from_px([100, 300, 300, 300, 300, 100, 100, 100]);
+        let f = edge_fit(&m, &guide, &EdgeConfig::DEFAULT);
+        assert_eq!(f.line.expect("joined").cols_q6, [199 * 64 + 32; 4]);
+    }
+}
