@@ -1,4 +1,4 @@
-//! Stage 3–4 benchmarks: one IoU evaluation, and whole GA runs on a
+//! Stage 3–4 benchmarks: one IoU evaluation, the edge reading, and whole GA runs on a
 //! realistic 416×208 soil mask (a corridor narrowing toward the top, with
 //! wavy edges and shrub bumps, drawn procedurally).
 //!
@@ -6,6 +6,7 @@
 
 use core::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
+use goji_core::edges::{EdgeConfig, edge_fit};
 use goji_core::ga::{EarlyStop, Ga, GaConfig};
 use goji_core::line::NavLine;
 use goji_core::octagon::{Octagon, SoilIndex, iou};
@@ -47,6 +48,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function("soil_index_build_416x208", |b| {
         let mut ix = SoilIndex::new();
         b.iter(|| ix.build(black_box(&soil)))
+    });
+    c.bench_function("edge_fit_416x208", |b| {
+        let cfg = EdgeConfig::DEFAULT;
+        b.iter(|| edge_fit(black_box(&soil), black_box(&guess), &cfg))
     });
     c.bench_function("iou_416x208", |b| {
         b.iter(|| iou(black_box(&index), black_box(&guess)))
