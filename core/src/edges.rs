@@ -50,16 +50,16 @@ pub struct SideFit {
     pub inliers: u16,
     /// Median absolute residual of the kept rows (Q6 px): how straight the edge is.
     pub spread_q6: u32,
-    num: i128,
-    den: i128,
-    sc: i128,
-    sr: i128,
-    n: i128,
+    num: i64,
+    den: i64,
+    sc: i64,
+    sr: i64,
+    n: i64,
 }
 
 impl SideFit {
     /// Numerator and denominator of the column at `row` (px); `den > 0`.
-    fn at(&self, row: i128) -> (i128, i128) {
+    fn at(&self, row: i64) -> (i64, i64) {
         (
             self.sc * self.den + self.num * (self.n * row - self.sr),
             self.n * self.den,
@@ -81,7 +81,7 @@ pub struct EdgeFit {
 }
 
 /// `round(p / q)` half up, `q > 0`.
-fn div_round(p: i128, q: i128) -> i128 {
+fn div_round(p: i64, q: i64) -> i64 {
     (2 * p + q).div_euclid(2 * q)
 }
 
@@ -125,6 +125,31 @@ fn best_run(soil: &Mask, y: usize, lo: usize, hi: usize, gap: usize) -> Option<(
 /// Sentinel for "no edge in this row".
 const NONE: i16 = i16::MIN;
 
+/// Residuals are capped at 1024 px (Q6): every product in [`fit_side`] then
+/// fits an `i64` (rows ≤ 416, columns ≤ 1024), so the board needs no 128-bit
+/// arithmetic here.
+const MAX_RESIDUAL_Q6: i64 = 1 << 16;
+
+/// The median (element `len / 2` in sorted order, values capped at
+/// [`MAX_RESIDUAL_Q6`]; 0 for none) by bisection on the value: no sort, so no
+/// sorting code in the firmware's flash.
+fn median_of(v: &[u32]) -> u32 {
+    if v.is_empty() {
+        return 0;
+    }
+    let want = v.len() / 2 + 1;
+    let (mut lo, mut hi) = (0u32, MAX_RESIDUAL_Q6 as u32);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if v.iter().filter(|&&x| x <= mid).count() >= want {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    lo
+}
+
 /// Robust line through the rows of `edge` that hold a point.
 fn fit_side(edge: &[i16], cfg: &EdgeConfig, min_points: usize) -> SideFit {
     let points = edge.iter().filter(|&&v| v != NONE).count();
@@ -137,14 +162,14 @@ fn fit_side(edge: &[i16], cfg: &EdgeConfig, min_points: usize) -> SideFit {
     }
     let mut residual = [0u32; MAX_HEIGHT];
     // Start from every point; then keep those near the previous line.
-    let mut threshold_q6: Option<i128> = None;
+    let mut threshold_q6: Option<i64> = None;
     for _ in 0..=cfg.iterations {
-        let (mut n, mut sr, mut sc, mut srr, mut src) = (0i128, 0i128, 0i128, 0i128, 0i128);
+        let (mut n, mut sr, mut sc, mut srr, mut src) = (0i64, 0i64, 0i64, 0i64, 0i64);
         for (y, &v) in edge.iter().enumerate() {
             if v == NONE {
                 continue;
             }
-            let (r, c) = (y as i128, i128::from(v));
+            let (r, c) = (y as i64, i64::from(v));
             if let Some(t) = threshold_q6 {
                 let (p, q) = fit.at(r);
                 // |c − p/q| in Q6 px, compared without division.
@@ -159,7 +184,7 @@ fn fit_side(edge: &[i16], cfg: &EdgeConfig, min_points: usize) -> SideFit {
             src += r * c;
         }
         let den = n * srr - sr * sr;
-        if n < min_points.max(2) as i128 || den <= 0 {
+        if n < min_points.max(2) as i64 || den <= 0 {
             // Too few inliers: keep the last good fit, if any.
             break;
         }
@@ -169,27 +194,22 @@ fn fit_side(edge: &[i16], cfg: &EdgeConfig, min_points: usize) -> SideFit {
         fit.sr = sr;
         fit.n = n;
         fit.inliers = n as u16;
-        // Median absolute residual (Q6) over every point, for the next threshold.
+        // Absolute residuals (Q6) over every point, for the next threshold.
         let mut k = 0;
         for (y, &v) in edge.iter().enumerate() {
             if v == NONE {
                 continue;
             }
-            let (p, q) = fit.at(y as i128);
-            let res = div_round(((i128::from(v) * q - p) << FRAC_BITS).abs(), q);
+            let (p, q) = fit.at(y as i64);
+            let res = div_round(((i64::from(v) * q - p) << FRAC_BITS).abs(), q);
             if let Some(slot) = residual.get_mut(k) {
-                *slot = res.min(i128::from(u32::MAX)) as u32;
+                *slot = res.min(MAX_RESIDUAL_Q6) as u32;
                 k += 1;
             }
         }
-        let Some(res) = residual.get_mut(..k) else {
-            break;
-        };
-        let mid = k / 2;
-        res.select_nth_unstable(mid);
-        let median = res.get(mid).copied().unwrap_or(0);
+        let median = median_of(residual.get(..k).unwrap_or(&[]));
         fit.spread_q6 = median;
-        threshold_q6 = Some((i128::from(median) * 5 / 2).max(2 << FRAC_BITS));
+        threshold_q6 = Some((i64::from(median) * 5 / 2).clamp(2 << FRAC_BITS, MAX_RESIDUAL_Q6));
     }
     if usize::from(fit.inliers) < min_points {
         fit.den = 0;
@@ -225,14 +245,16 @@ pub fn edge_fit(soil: &Mask, guide: &Octagon, cfg: &EdgeConfig) -> EdgeFit {
     let line = (left.usable() && right.usable()).then(|| {
         let mut line = NavLine::from_octagon(&Octagon::default(), h);
         for (col, &row) in line.cols_q6.iter_mut().zip(&line.rows) {
-            let (pl, ql) = left.at(i128::from(row));
-            let (pr, qr) = right.at(i128::from(row));
-            // (pl/ql + pr/qr) / 2 in Q6. Edges are pixel boundaries; the line
-            // is in pixel-index columns like the octagon's (pixel x is column
-            // x, its left boundary x − ½), hence the half pixel.
-            let v =
-                div_round((pl * qr + pr * ql) << (FRAC_BITS - 1), ql * qr) - i128::from(ONE_PX / 2);
-            *col = v.clamp(i128::from(i32::MIN), i128::from(i32::MAX)) as i32;
+            // Each side's column in Q6, then their mean. Edges are pixel
+            // boundaries; the line is in pixel-index columns like the
+            // octagon's (pixel x is column x, its left boundary x − ½),
+            // hence the half pixel.
+            let side = |f: &SideFit| {
+                let (p, q) = f.at(i64::from(row));
+                div_round(p << FRAC_BITS, q)
+            };
+            let v = (side(&left) + side(&right)).div_euclid(2) - i64::from(ONE_PX / 2);
+            *col = v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
         }
         line
     });
@@ -311,6 +333,24 @@ mod tests {
                 .line
                 .is_none()
         );
+    }
+
+    #[test]
+    fn median_matches_a_sort() {
+        use rand_core::RngCore;
+        let mut rng = crate::rng::SplitMix64::new(5);
+        for len in 1..80 {
+            let mut v = [0u32; 80];
+            for x in v.iter_mut().take(len) {
+                // Small ranges give ties; the cap is the largest value.
+                *x = rng.next_u32() % if len % 2 == 0 { 7 } else { 1 << 16 };
+            }
+            let mut sorted = v;
+            sorted[..len].sort_unstable();
+            assert_eq!(median_of(&v[..len]), sorted[len / 2], "len {len}");
+        }
+        assert_eq!(median_of(&[]), 0);
+        assert_eq!(median_of(&[u32::MAX]), MAX_RESIDUAL_Q6 as u32);
     }
 
     #[test]
