@@ -96,6 +96,10 @@ pub enum NoLine {
     /// The plant mask breaks into more pieces than the labeller holds
     /// (noise, a shattered image): nothing to fit.
     Cluttered,
+    /// The edge reading found only one side of the corridor (a gap in a row,
+    /// the robot against one column): the octagon's midline alone puts the
+    /// centre wherever the soil ends, often the image border.
+    OneEdge,
 }
 
 impl fmt::Display for NoLine {
@@ -106,6 +110,7 @@ impl fmt::Display for NoLine {
             NoLine::PoorFit => "poor-fit",
             NoLine::Implausible => "implausible",
             NoLine::Cluttered => "cluttered",
+            NoLine::OneEdge => "one-edge",
         })
     }
 }
@@ -453,6 +458,8 @@ impl Workspace {
             Some(NoLine::Implausible)
         } else if fit_q16 < cfg.min_fitness_q16 {
             Some(NoLine::PoorFit)
+        } else if edges.is_some_and(|e| e.line.is_none()) {
+            Some(NoLine::OneEdge)
         } else {
             None
         };
@@ -619,6 +626,19 @@ mod tests {
             assert!((*c as f32 / 64.0 - t).abs() < 5.0, "{d}");
         }
         assert!(d.line.angle_deg() > 20.0, "{d}");
+    }
+
+    #[test]
+    fn a_corridor_missing_one_side_has_no_default_line() {
+        // The right column is gone (a gap in the row): soil to the border.
+        let data = corridor((180, 500), (60, 700), 5);
+        let d = run(&data, &DetectorConfig::DEFAULT, 3).unwrap();
+        assert_eq!(d.no_line, Some(NoLine::OneEdge), "{d}");
+        assert_eq!(d.confidence, 0, "{d}");
+        assert!(d.evidence.edge_inliers[0] > 100 && d.evidence.edge_inliers[1] == 0);
+        // The paper reads the octagon whatever it spans.
+        let p = run(&data, &DetectorConfig::PAPER, 3).unwrap();
+        assert_ne!(p.no_line, Some(NoLine::OneEdge), "{p}");
     }
 
     #[test]

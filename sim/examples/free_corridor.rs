@@ -36,7 +36,11 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     let dir = std::path::Path::new(&a[1]);
     let seed: u64 = a[2].parse().unwrap();
-    let spec = DatasetSpec { paper_split: true, seed, ..DatasetSpec::default() };
+    let spec = DatasetSpec {
+        paper_split: true,
+        seed,
+        ..DatasetSpec::default()
+    };
     let configs = plan(&spec).unwrap();
     let files = list_dataset(dir).unwrap();
     let mut ws = Box::new(Workspace::new());
@@ -50,10 +54,10 @@ fn main() {
         let mut pts = Vec::new();
         let mut s = 0.2f32;
         while s < 25.0 {
-            if let Some((u, v)) = camera.project(free_centre(g, x_cam + s)) {
-                if (0.0..208.0).contains(&v) {
-                    pts.push((f64::from(v) - 0.5, f64::from(u)));
-                }
+            if let Some((u, v)) = camera.project(free_centre(g, x_cam + s))
+                && (0.0..208.0).contains(&v)
+            {
+                pts.push((f64::from(v) - 0.5, f64::from(u)));
             }
             s *= 1.03;
         }
@@ -61,23 +65,52 @@ fn main() {
         let l = load_frame(f).unwrap();
         let view = frame_view(&l).unwrap();
         let mut rng = SplitMix64::new(frame_seed(1, &l.files.name));
-        let d = ws.detect(&w, &view, &DetectorConfig::DEFAULT, &mut rng, None).unwrap();
-        let det: Vec<(f64, f64)> = d.line.rows.iter().zip(&d.line.cols_q6)
-            .map(|(&r, &c)| (f64::from(r), f64::from(c) / 64.0)).collect();
+        let d = ws
+            .detect(&w, &view, &DetectorConfig::DEFAULT, &mut rng, None)
+            .unwrap();
+        let det: Vec<(f64, f64)> = d
+            .line
+            .rows
+            .iter()
+            .zip(&d.line.cols_q6)
+            .map(|(&r, &c)| (f64::from(r), f64::from(c) / 64.0))
+            .collect();
         let t = l.line.as_ref().unwrap();
         let (Some(et), Some(ef), Some(etf)) = (
             point_line_errors(&det, t, 208),
             point_line_errors(&det, &free, 208),
             point_line_errors(&t.points, &free, 208),
-        ) else { continue };
+        ) else {
+            continue;
+        };
         vs_truth.push(et);
         vs_free.push(ef);
         truth_vs_free.push(etf);
     }
-    let med = |v: &Vec<(f64, f64)>| (median(v.iter().map(|e| e.0).collect()).unwrap(), median(v.iter().map(|e| e.1).collect()).unwrap());
+    let med = |v: &Vec<(f64, f64)>| {
+        (
+            median(v.iter().map(|e| e.0).collect()).unwrap(),
+            median(v.iter().map(|e| e.1).collect()).unwrap(),
+        )
+    };
     let bad = |v: &Vec<(f64, f64)>| v.iter().filter(|e| e.0 > 5.0 || e.1 > 20.0).count();
     println!("frames {}", vs_truth.len());
-    println!("detected vs planting midline: median {:.2} deg {:.1} px, bad {}", med(&vs_truth).0, med(&vs_truth).1, bad(&vs_truth));
-    println!("detected vs free corridor:    median {:.2} deg {:.1} px, bad {}", med(&vs_free).0, med(&vs_free).1, bad(&vs_free));
-    println!("planting midline vs free:     median {:.2} deg {:.1} px, bad {}", med(&truth_vs_free).0, med(&truth_vs_free).1, bad(&truth_vs_free));
+    println!(
+        "detected vs planting midline: median {:.2} deg {:.1} px, bad {}",
+        med(&vs_truth).0,
+        med(&vs_truth).1,
+        bad(&vs_truth)
+    );
+    println!(
+        "detected vs free corridor:    median {:.2} deg {:.1} px, bad {}",
+        med(&vs_free).0,
+        med(&vs_free).1,
+        bad(&vs_free)
+    );
+    println!(
+        "planting midline vs free:     median {:.2} deg {:.1} px, bad {}",
+        med(&truth_vs_free).0,
+        med(&truth_vs_free).1,
+        bad(&truth_vs_free)
+    );
 }
