@@ -5,7 +5,7 @@ use goji_core::{DetectorConfig, Workspace, rng::SplitMix64, weights};
 use goji_sim::camera::Vec3;
 use goji_sim::dataset::{DatasetSpec, plan};
 use goji_sim::garden::Garden;
-use goji_sim::tools::eval::{frame_seed, median, point_line_errors};
+use goji_sim::tools::eval::{frame_seed, line_points, median, point_line_errors};
 use goji_sim::tools::images::{TrueLine, list_dataset, load_frame};
 use goji_sim::tools::train::frame_view;
 
@@ -68,13 +68,7 @@ fn main() {
         let d = ws
             .detect(&w, &view, &DetectorConfig::DEFAULT, &mut rng, None)
             .unwrap();
-        let det: Vec<(f64, f64)> = d
-            .line
-            .rows
-            .iter()
-            .zip(&d.line.cols_q6)
-            .map(|(&r, &c)| (f64::from(r), f64::from(c) / 64.0))
-            .collect();
+        let det = line_points(&d);
         let t = l.line.as_ref().unwrap();
         let (Some(et), Some(ef), Some(etf)) = (
             point_line_errors(&det, t, 208),

@@ -741,11 +741,7 @@ impl Garden {
             self.blobs.push(Blob {
                 centre: core,
                 radius: core_r,
-                colour: [
-                    leaf_colour[0] * 0.7,
-                    leaf_colour[1] * 0.7,
-                    leaf_colour[2] * 0.7,
-                ],
+                colour: leaf_colour.map(|c| c * 0.7),
                 gap: 0.12,
                 plant,
             });
@@ -761,11 +757,7 @@ impl Garden {
                 self.blobs.push(Blob {
                     centre: c,
                     radius: lobe_r,
-                    colour: [
-                        leaf_colour[0] * 0.8,
-                        leaf_colour[1] * 0.8,
-                        leaf_colour[2] * 0.8,
-                    ],
+                    colour: leaf_colour.map(|c| c * 0.8),
                     gap: 0.2,
                     plant,
                 });
@@ -784,11 +776,7 @@ impl Garden {
                     self.blobs.push(Blob {
                         centre: c,
                         radius: lr,
-                        colour: [
-                            leaf_colour[0] * 0.85,
-                            leaf_colour[1] * 0.85,
-                            leaf_colour[2] * 0.85,
-                        ],
+                        colour: leaf_colour.map(|c| c * 0.85),
                         gap: 0.2,
                         plant,
                     });

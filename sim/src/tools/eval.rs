@@ -134,16 +134,19 @@ pub fn fit_line(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some((a, mc - a * mr))
 }
 
-/// Angle (deg) and bottom-row offset (px) errors of the detected line against the truth.
-pub fn line_errors(d: &Detection, truth: &TrueLine, height: usize) -> Option<(f64, f64)> {
-    let det: Vec<(f64, f64)> = d
-        .line
+/// The detected line's four points as (row, column in px).
+pub fn line_points(d: &Detection) -> Vec<(f64, f64)> {
+    d.line
         .rows
         .iter()
         .zip(&d.line.cols_q6)
         .map(|(&r, &c)| (f64::from(r), f64::from(c) / 64.0))
-        .collect();
-    point_line_errors(&det, truth, height)
+        .collect()
+}
+
+/// Angle (deg) and bottom-row offset (px) errors of the detected line against the truth.
+pub fn line_errors(d: &Detection, truth: &TrueLine, height: usize) -> Option<(f64, f64)> {
+    point_line_errors(&line_points(d), truth, height)
 }
 
 /// [`line_errors`] for a line given as points.
