@@ -66,6 +66,15 @@ impl SideFit {
         )
     }
 
+    /// This side's column at `row` (Q6 px, the edges' boundary columns), if fitted.
+    pub fn col_q6(&self, row: i32) -> Option<i32> {
+        self.usable().then(|| {
+            let (p, q) = self.at(i64::from(row));
+            let v = div_round(p << FRAC_BITS, q);
+            v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+        })
+    }
+
     fn usable(&self) -> bool {
         self.den > 0 && self.n > 1
     }
@@ -80,9 +89,19 @@ pub struct EdgeFit {
     pub line: Option<NavLine>,
 }
 
-/// `round(p / q)` half up, `q > 0`.
+impl EdgeFit {
+    /// Corridor width at row 0 (Q6 px), when both sides are fitted. The far
+    /// end of a corridor is narrow; a wide top says one "edge" is the next
+    /// row over, seen through a gap.
+    pub fn top_width_q6(&self) -> Option<i32> {
+        Some(self.right.col_q6(0)?.saturating_sub(self.left.col_q6(0)?))
+    }
+}
+
+/// `round(p / q)` half up for `q > 0`; 0 otherwise (no panic path: the
+/// firmware's no-panic proof links only if none is left).
 fn div_round(p: i64, q: i64) -> i64 {
-    (2 * p + q).div_euclid(2 * q)
+    (2 * p + q).checked_div_euclid(2 * q).unwrap_or(0)
 }
 
 /// The soil run of row `y` (ends as `[start, end)`) that overlaps `lo..hi`

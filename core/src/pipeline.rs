@@ -460,6 +460,11 @@ impl Workspace {
             Some(NoLine::PoorFit)
         } else if edges.is_some_and(|e| e.line.is_none()) {
             Some(NoLine::OneEdge)
+        } else if edges
+            .and_then(|e| e.top_width_q6())
+            .is_some_and(|t| t > max_top_width_q6(geometry))
+        {
+            Some(NoLine::Implausible)
         } else {
             None
         };
@@ -539,6 +544,13 @@ fn is_corridor(oct: &Octagon, geometry: crate::Geometry) -> bool {
     open_top.x[0] = mid - crate::octagon::ONE_PX;
     open_top.x[1] = mid + crate::octagon::ONE_PX;
     open_top.is_plausible(geometry)
+}
+
+/// The widest top an edge-read corridor may have: 3/8 of the image width
+/// (Q6). Over 500 held-out frames the top width's 99th percentile is a
+/// quarter of that; the two frames above it had lines 5° or 20 px off.
+fn max_top_width_q6(geometry: crate::Geometry) -> i32 {
+    (geometry.width() as i32 * 3 / 8).saturating_mul(crate::octagon::ONE_PX)
 }
 
 /// Maps fitness above the acceptance floor linearly onto 1..=255; 0 when a
@@ -639,6 +651,21 @@ mod tests {
         // The paper reads the octagon whatever it spans.
         let p = run(&data, &DetectorConfig::PAPER, 3).unwrap();
         assert_ne!(p.no_line, Some(NoLine::OneEdge), "{p}");
+    }
+
+    #[test]
+    fn a_wide_far_end_is_not_a_corridor() {
+        // Edges 100 and 300 px apart at the top: a gap shows the next row.
+        let data = corridor((100, 300), (0, 400), 6);
+        let d = run(&data, &DetectorConfig::DEFAULT, 2).unwrap();
+        assert_eq!(d.no_line, Some(NoLine::Implausible), "{d}");
+        let ok = run(
+            &corridor((170, 246), (20, 396), 6),
+            &DetectorConfig::DEFAULT,
+            2,
+        )
+        .unwrap();
+        assert!(ok.is_confident(), "{ok}");
     }
 
     #[test]
