@@ -85,7 +85,8 @@ impl SideFit {
 pub struct EdgeFit {
     pub left: SideFit,
     pub right: SideFit,
-    /// `None` when a side has too few rows: keep the octagon's midline.
+    /// `None` when a side has too few rows (the pipeline then reports
+    /// `NoLine::OneEdge` and keeps the octagon's midline as its guess).
     pub line: Option<NavLine>,
 }
 
