@@ -263,7 +263,10 @@ pub fn edge_fit(soil: &Mask, guide: &Octagon, cfg: &EdgeConfig) -> EdgeFit {
         fit_side(right.get(..h).unwrap_or(&[]), cfg, min_points),
     );
     let line = (left.usable() && right.usable()).then(|| {
-        let mut line = NavLine::from_octagon(&Octagon::default(), h);
+        let mut line = NavLine {
+            rows: NavLine::vertex_rows(h),
+            cols_q6: [0; 4],
+        };
         for (col, &row) in line.cols_q6.iter_mut().zip(&line.rows) {
             // Each side's column in Q6, then their mean. Edges are pixel
             // boundaries; the line is in pixel-index columns like the

@@ -30,11 +30,16 @@ fn div_round(p: i128, q: i128) -> i128 {
 }
 
 impl NavLine {
-    /// The midline of `oct` in an image of `height` rows (heights above
-    /// 65,535 are capped: no geometry is that tall).
-    pub fn from_octagon(oct: &Octagon, height: usize) -> Self {
+    /// The vertex rows `k(H−1)/3` rounded half up, for an image of `height`
+    /// rows (heights above 65,535 are capped: no geometry is that tall).
+    pub fn vertex_rows(height: usize) -> [u16; 4] {
         let h1 = height.clamp(1, 65_535) as u64 - 1;
-        let rows = [0u64, 1, 2, 3].map(|k| ((2 * k * h1 + 3) / 6) as u16);
+        [0u64, 1, 2, 3].map(|k| ((2 * k * h1 + 3) / 6) as u16)
+    }
+
+    /// The midline of `oct` in an image of `height` rows.
+    pub fn from_octagon(oct: &Octagon, height: usize) -> Self {
+        let rows = Self::vertex_rows(height);
         let x = oct.x.map(i64::from);
         let mid = |a: i64, b: i64| ((a + b + 1).div_euclid(2)) as i32;
         NavLine {
