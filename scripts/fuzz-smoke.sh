@@ -2,7 +2,7 @@
 # Fuzz smoke run (issue 8): every cargo-fuzz target of fuzz/ for a short while, on stable Rust.
 #
 #   scripts/fuzz-smoke.sh              # each target FUZZ_SECONDS (default 25) seconds
-#   FUZZ_SECONDS=600 scripts/fuzz-smoke.sh detect   # one target, the 10-minute run
+#   FUZZ_SECONDS=600 FUZZ_SEED=0 scripts/fuzz-smoke.sh detect   # one target, the 10-minute run
 #
 # Installs cargo-fuzz if it is missing. Runs from a scratch copy of the committed seeds
 # (fuzz/corpus/<target>), so the repository is not changed; a crash fails the script and leaves
@@ -14,6 +14,9 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root/fuzz"
 seconds="${FUZZ_SECONDS:-25}"
+# A fixed libFuzzer seed makes the smoke run the same mutations every time (CI must not fail at
+# random); FUZZ_SEED=0 lets libFuzzer pick one, as a long hunting run should.
+seed="${FUZZ_SEED:-1}"
 export CARGO_TARGET_DIR="${FUZZ_TARGET_DIR:-$root/target-fuzz}"
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(detect weights loaders)
@@ -30,7 +33,7 @@ for t in "${targets[@]}"; do
     echo "fuzz-smoke: $t for ${seconds}s"
     log="$scratch/$t.log"
     if ! cargo fuzz run -s none -a "$t" "$scratch/$t" "corpus/$t" -- \
-        -max_total_time="$seconds" -max_len=8192 -print_final_stats=1 >"$log" 2>&1; then
+        -max_total_time="$seconds" -seed="$seed" -max_len=8192 -print_final_stats=1 >"$log" 2>&1; then
         grep -v '^#' "$log" | tail -40
         echo "fuzz-smoke: $t FAILED (input in fuzz/artifacts/$t/)"
         exit 1

@@ -37,6 +37,14 @@ impl NavLine {
         [0u64, 1, 2, 3].map(|k| ((2 * k * h1 + 3) / 6) as u16)
     }
 
+    /// Whether every vertex lies on a pixel column of an image `width` wide.
+    /// A line read from the corridor's edges is extrapolated and can leave
+    /// the image; the detector has not seen a centre there.
+    pub fn is_inside(&self, width: usize) -> bool {
+        let hi = (width.min(1 << 20) as i32 - 1).saturating_mul(1 << FRAC_BITS);
+        self.cols_q6.iter().all(|c| (0..=hi).contains(c))
+    }
+
     /// The midline of `oct` in an image of `height` rows.
     pub fn from_octagon(oct: &Octagon, height: usize) -> Self {
         let rows = Self::vertex_rows(height);
@@ -151,6 +159,21 @@ mod tests {
         assert_eq!(l.col_at_q6(-1000), 200 * ONE_PX);
         assert_eq!(l.offset_q6(401), 0);
         assert_eq!(l.offset_q6(416), -(7 * ONE_PX + ONE_PX / 2));
+    }
+
+    #[test]
+    fn inside_means_on_a_pixel_column() {
+        let mut l = NavLine {
+            rows: [0, 69, 138, 207],
+            cols_q6: [0, 10 * ONE_PX, 100 * ONE_PX, 415 * ONE_PX],
+        };
+        assert!(l.is_inside(416));
+        assert!(!l.is_inside(415));
+        l.cols_q6[0] = -1;
+        assert!(!l.is_inside(416));
+        assert!(!l.is_inside(0));
+        assert!(!NavLine::default().is_inside(0));
+        assert!(NavLine::default().is_inside(usize::MAX));
     }
 
     #[test]

@@ -91,7 +91,9 @@ pub enum NoLine {
     NoSoil,
     /// The best octagon matches the soil poorly.
     PoorFit,
-    /// The best octagon is not a corridor (crossed sides, outside the image).
+    /// The best octagon is not a corridor (crossed sides, outside the image),
+    /// or the edge-read corridor is wider at the far end than a corridor can
+    /// be, or its centre leaves the image.
     Implausible,
     /// The plant mask breaks into more pieces than the labeller holds
     /// (noise, a shattered image): nothing to fit.
@@ -465,6 +467,8 @@ impl Workspace {
             .is_some_and(|t| t > max_top_width_q6(geometry))
         {
             Some(NoLine::Implausible)
+        } else if !line.is_inside(geometry.width()) {
+            Some(NoLine::Implausible)
         } else {
             None
         };
@@ -666,6 +670,16 @@ mod tests {
         )
         .unwrap();
         assert!(ok.is_confident(), "{ok}");
+    }
+
+    #[test]
+    fn a_centre_outside_the_image_is_not_a_line() {
+        // The left edge leaves the image a quarter of the way down; its
+        // extrapolation puts the centre left of column 0 at the bottom.
+        let data = corridor((100, 160), (-260, 20), 4);
+        let d = run(&data, &DetectorConfig::DEFAULT, 2).unwrap();
+        assert_eq!(d.no_line, Some(NoLine::Implausible), "{d}");
+        assert!(!d.line.is_inside(WIDTH), "{d}");
     }
 
     #[test]
