@@ -465,9 +465,8 @@ impl Workspace {
         } else if edges
             .and_then(|e| e.top_width_q6())
             .is_some_and(|t| t > max_top_width_q6(geometry))
+            || !line.is_inside(geometry.width())
         {
-            Some(NoLine::Implausible)
-        } else if !line.is_inside(geometry.width()) {
             Some(NoLine::Implausible)
         } else {
             None

@@ -201,6 +201,68 @@ impl Default for ControlParams {
 }
 
 impl ControlParams {
+    /// Names of the tunable fields, for `set` and its error message.
+    pub const NAMES: [&'static str; 15] = [
+        "look_ahead",
+        "look_ahead_min",
+        "window",
+        "sigma_near",
+        "sigma_per_m",
+        "clipped_weight",
+        "curvature_prior",
+        "gate_offset",
+        "hold_distance",
+        "slow_distance",
+        "slow_factor",
+        "max_yaw_rate",
+        "gate_reset",
+        "row_end_run_on",
+        "brake_decel",
+    ];
+
+    /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
+    /// Tuning experiments need no rebuild; the defaults stay the measured ones.
+    pub fn set(&mut self, name: &str, value: f32) -> Result<(), SimError> {
+        let field = match name {
+            "look_ahead" => &mut self.look_ahead,
+            "look_ahead_min" => &mut self.look_ahead_min,
+            "window" => &mut self.window,
+            "sigma_near" => &mut self.sigma_near,
+            "sigma_per_m" => &mut self.sigma_per_m,
+            "clipped_weight" => &mut self.clipped_weight,
+            "curvature_prior" => &mut self.curvature_prior,
+            "gate_offset" => &mut self.gate_offset,
+            "hold_distance" => &mut self.hold_distance,
+            "slow_distance" => &mut self.slow_distance,
+            "slow_factor" => &mut self.slow_factor,
+            "max_yaw_rate" => &mut self.max_yaw_rate,
+            "row_end_run_on" => &mut self.row_end_run_on,
+            "brake_decel" => &mut self.brake_decel,
+            "gate_reset" => {
+                check_range("control.gate_reset", value, 0.0, 1000.0)?;
+                if value.fract() != 0.0 {
+                    return Err(SimError::spec(
+                        "control.gate_reset",
+                        format!("must be a whole number, got {value}"),
+                    ));
+                }
+                self.gate_reset = value as u32;
+                return self.validate();
+            }
+            _ => {
+                return Err(SimError::spec(
+                    "control",
+                    format!(
+                        "no tuning named {name:?}; known: {}",
+                        Self::NAMES.join(", ")
+                    ),
+                ));
+            }
+        };
+        *field = value;
+        self.validate()
+    }
+
     /// Rejects nonsense tunings.
     pub fn validate(&self) -> Result<(), SimError> {
         check_range("control.look_ahead", self.look_ahead, 0.2, 10.0)?;
@@ -617,6 +679,35 @@ mod tests {
             rows,
             cols_q6: cols,
         }
+    }
+
+    #[test]
+    fn tunings_are_set_by_name_and_checked() {
+        let mut p = ControlParams::default();
+        p.set("window", 6.5).unwrap();
+        p.set("gate_reset", 7.0).unwrap();
+        assert_eq!((p.window, p.gate_reset), (6.5, 7));
+        // Every documented name is settable to its own default.
+        let d = ControlParams::default();
+        let mut q = ControlParams::default();
+        for n in ControlParams::NAMES {
+            let v = match n {
+                "gate_reset" => d.gate_reset as f32,
+                _ => {
+                    let mut probe = d.clone();
+                    probe.set(n, 0.5).unwrap();
+                    assert_ne!(probe, d, "{n} did not change anything");
+                    continue;
+                }
+            };
+            q.set(n, v).unwrap();
+        }
+        assert_eq!(q, d);
+        let e = p.set("windw", 1.0).unwrap_err().to_string();
+        assert!(e.contains("windw") && e.contains("look_ahead"), "{e}");
+        assert!(p.set("window", f32::NAN).is_err());
+        assert!(p.set("window", -1.0).is_err());
+        assert!(p.set("gate_reset", 1.5).is_err());
     }
 
     #[test]

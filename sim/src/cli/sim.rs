@@ -43,6 +43,10 @@ pub struct ScenarioArgs {
     /// Detector latency (s).
     #[arg(long, default_value_t = 0.1)]
     pub latency: f32,
+    /// Controller tuning, NAME=VALUE (repeatable), e.g. `--tune window=6` (names: the fields
+    /// of `goji_sim::control::ControlParams`).
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub tune: Vec<String>,
 }
 
 impl ScenarioArgs {
@@ -62,15 +66,25 @@ impl ScenarioArgs {
         }
     }
 
-    /// The loop configuration with these rates and `threads` render threads.
-    pub fn config(&self, threads: usize) -> LoopConfig {
+    /// The loop configuration with these rates, tunings and `threads` render threads.
+    pub fn config(&self, threads: usize) -> Result<LoopConfig, Box<dyn std::error::Error>> {
         let mut c = LoopConfig {
             camera_hz: self.camera_hz,
             latency_s: self.latency,
             ..LoopConfig::default()
         };
         c.render.threads = threads;
-        c
+        for t in &self.tune {
+            let (name, value) = t
+                .split_once('=')
+                .ok_or_else(|| format!("--tune {t:?}: expected NAME=VALUE"))?;
+            let value: f32 = value
+                .trim()
+                .parse()
+                .map_err(|e| format!("--tune {t:?}: {e}"))?;
+            c.control.set(name.trim(), value)?;
+        }
+        Ok(c)
     }
 
     /// The detector weights.
@@ -114,7 +128,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let scenario = Scenario::preset(&a.scenario, a.seed)?.with_options(&a.opts.options(a.speed))?;
     let weights = a.opts.load_weights()?;
-    let cfg = a.opts.config(a.threads);
+    let cfg = a.opts.config(a.threads)?;
     a.record.check_available()?;
     if a.record.rrd_ga {
         return Err("--rrd-ga is for detect and eval (the loop records no GA run)".into());

@@ -119,7 +119,7 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let weights = a.opts.load_weights()?;
-    let cfg = a.opts.config(1);
+    let cfg = a.opts.config(1)?;
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
