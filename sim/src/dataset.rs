@@ -1,7 +1,9 @@
 //! Dataset export in the DESIGN.md layout, plus a contact sheet for people.
 //!
 //! Per frame `NNNN`: `NNNN.png` (RGB), `NNNN.mask.png` (grey, plant = 255), `NNNN.line.json`
-//! (`{"rows":[…],"cols":[…],"visible":[…]}`: the true corridor centre, see [`crate::truth`]) and
+//! (`{"rows":[…],"cols":[…],"visible":[…],"free_cols":[…],"free_visible":[…]}`: the true corridor
+//! centre, the planting midline, and the centre of the free corridor between the crowns, a second
+//! truth, see [`crate::truth::free_centre_line`]) and
 //! `NNNN.pose.json` (camera pose, its offset and heading relative to the row, lighting, garden
 //! seed). Every frame is a pure function of (seed, frame number, options): the frames can be
 //! rendered in any order or on any number of threads and the files are the same bytes.
@@ -12,7 +14,7 @@ use crate::garden::{Garden, GardenSpec, Growth, RowCurve, Season};
 use crate::lighting::{Category, Lighting};
 use crate::noise::{Rng, mix64};
 use crate::render::{Frame, Motion, RenderOptions, Renderer, encode_png, write_file};
-use crate::truth::{PoseRecord, centre_line, vertex_rows};
+use crate::truth::{PoseRecord, centre_line, free_centre_line, vertex_rows};
 use crate::world::World;
 use serde::Serialize;
 use std::path::Path;
@@ -182,6 +184,8 @@ struct LineJson {
     rows: Vec<usize>,
     cols: Vec<f32>,
     visible: Vec<bool>,
+    free_cols: Vec<f32>,
+    free_visible: Vec<bool>,
 }
 
 #[derive(Serialize)]
@@ -216,13 +220,18 @@ pub fn render_frame(config: &FrameConfig, spec: &DatasetSpec) -> Result<Exported
     let frame = Renderer::new(&world, lighting).render(&camera, &opts)?;
     let rows = vertex_rows(spec.intrinsics.height);
     let pts = centre_line(&world.garden, &camera, &rows);
+    let free = free_centre_line(&world.garden, &camera, &rows);
+    let cols = |pts: &[crate::truth::LinePoint]| -> Vec<f32> {
+        pts.iter()
+            .map(|p| (p.col * 100.0).round() / 100.0)
+            .collect()
+    };
     let line = LineJson {
         rows: rows.to_vec(),
-        cols: pts
-            .iter()
-            .map(|p| (p.col * 100.0).round() / 100.0)
-            .collect(),
+        cols: cols(&pts),
         visible: pts.iter().map(|p| p.visible).collect(),
+        free_cols: cols(&free),
+        free_visible: free.iter().map(|p| p.visible).collect(),
     };
     let pose = PoseJson {
         camera: PoseRecord::new(&world.garden, &camera),

@@ -113,6 +113,177 @@ fn extrapolate(points: &mut [LinePoint]) {
     }
 }
 
+/// Nearest ground distance (m) ahead of the camera sampled by [`free_centre_line`].
+pub const FREE_NEAR_M: f32 = 0.2;
+/// Farthest ground distance (m) sampled by [`free_centre_line`].
+pub const FREE_FAR_M: f32 = 25.0;
+/// Ratio between successive sample distances of [`free_centre_line`].
+pub const FREE_STEP: f32 = 1.03;
+
+/// The centre of the *free* corridor at along-row position `x`: midway between the inner edges
+/// of the crowns' ground footprints (discs of the crown radius about each trunk) of the camera's
+/// corridor, cut along y at this x as the planting midline is ([`Garden::corridor_centre`];
+/// the generator plants both rows on the same x grid, so the cut meets both rows' crowns at the
+/// same phase). The crowns are those of the corridor's two rows ([`Garden::corridor_left_row`]
+/// and the one to its right, by `Plant::row`), so curved rows need nothing else. `None` where no
+/// crown of one of the two rows reaches the cut (a gap, or past the end of the rows): the free
+/// corridor has no edge on that side there.
+pub fn free_centre(garden: &Garden, x: f32) -> Option<Vec3> {
+    let l = garden.corridor_left_row();
+    let (mut lo, mut hi) = (f32::NEG_INFINITY, f32::INFINITY);
+    for p in garden
+        .plants
+        .iter()
+        .filter(|p| p.row == l || p.row + 1 == l)
+    {
+        let dx = x - p.base.x;
+        if dx.abs() >= p.radius {
+            continue;
+        }
+        let half = (p.radius * p.radius - dx * dx).sqrt();
+        if p.row == l {
+            hi = hi.min(p.base.y - half);
+        } else {
+            lo = lo.max(p.base.y + half);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return None;
+    }
+    let y = 0.5 * (lo + hi);
+    Some(Vec3::new(x, y, garden.terrain.height(x, y)))
+}
+
+/// The centre line of the *free* corridor (the soil between the crowns, what the camera sees)
+/// at the given rows: a second truth beside [`centre_line`], the planting midline, which stays
+/// the dataset's truth.
+///
+/// The crowns' radii vary from shrub to shrub (and the trunks stand a few cm off the planting
+/// line), so the visible corridor is not centred on the planting midline; the difference is
+/// several pixels at the bottom of the image. [`free_centre`] is sampled on the ground ahead of
+/// the camera from [`FREE_NEAR_M`] to [`FREE_FAR_M`] in steps of ×[`FREE_STEP`]; the samples that
+/// project into the image give (row, column) points, and the line is their least-squares fit
+/// `col = a·row + b`, evaluated at `rows`. A fitted line and not per-row points: the free width
+/// at a single row depends on which crowns happen to be there (the edge of one big crown moves
+/// the centre of that row only, and the crowns' scalloped edges face each other at a different
+/// phase on each row); the detector, too, reports one straight line. The fit is weighted
+/// uniformly in image rows, as the four equally spaced vertex rows are (the distances grow by a
+/// fixed ratio, so unweighted most samples would sit in the few rows near the far end).
+///
+/// With every crown the same size and the trunks on the planting lines (the tests) the line is
+/// the planting midline on straight rows; on curved ones it is a straight fit of a bending line
+/// and of crown edges that no longer face each other across y: against the straight fit through
+/// the midline's four points, up to 0.6° / 1.5 px on a 60 m arc and 2.4° / 3.5 px on a strong
+/// S-curve (1 m amplitude, 40 m wavelength, 9° of heading at its steepest). Part of the
+/// midline-to-free difference `goji eval` reports on curved frames is that.
+///
+/// A point is visible when its row lies inside the rows the samples cover (within the largest
+/// row step between samples of successive distances, the sampling's resolution, plus half a
+/// pixel); otherwise its column is the line extrapolated, as [`centre_line`] extrapolates. With
+/// fewer than two sampled rows there is no line: every point is invisible and the columns are
+/// those of [`centre_line`], so the file still holds four finite numbers. `distance` is the
+/// ground distance of the sample nearest in row (NaN when invisible).
+pub fn free_centre_line(garden: &Garden, camera: &Camera, rows: &[usize]) -> Vec<LinePoint> {
+    let x_cam = camera.pose.position.x;
+    let (w, h) = (
+        camera.intrinsics.width as f32,
+        camera.intrinsics.height as f32,
+    );
+    // (row, col, distance): row = v − 0.5, so a point at the centre of pixel row r has row r.
+    let mut samples: Vec<(f64, f64, f32)> = Vec::new();
+    // The largest row step between samples of successive distances: the sampling's resolution
+    // (a gap in the crowns skips samples and must not widen it).
+    let mut step = 0.0f64;
+    let mut prev: Option<(usize, f64)> = None;
+    let mut s = FREE_NEAR_M;
+    let mut k = 0usize;
+    while s < FREE_FAR_M {
+        if let Some(p) = free_centre(garden, x_cam + s)
+            && let Some((u, v)) = camera.project(p)
+            && (0.0..w).contains(&u)
+            && (0.0..h).contains(&v)
+        {
+            let r = f64::from(v) - 0.5;
+            if let Some((k0, r0)) = prev
+                && k0 + 1 == k
+            {
+                step = step.max((r - r0).abs());
+            }
+            prev = Some((k, r));
+            samples.push((r, f64::from(u), s));
+        }
+        s *= FREE_STEP;
+        k += 1;
+    }
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((a, b)) = fit_col_of_row(&samples) else {
+        return centre_line(garden, camera, rows)
+            .into_iter()
+            .map(|p| LinePoint {
+                visible: false,
+                distance: f32::NAN,
+                ..p
+            })
+            .collect();
+    };
+    let first = samples.first().map_or(f64::NAN, |p| p.0);
+    let last = samples.last().map_or(f64::NAN, |p| p.0);
+    let margin = step + 0.5;
+    rows.iter()
+        .map(|&row| {
+            let r = row as f64;
+            let visible = r >= first - margin && r <= last + margin;
+            LinePoint {
+                row,
+                col: (a * r + b) as f32,
+                visible,
+                distance: if visible {
+                    samples
+                        .iter()
+                        .min_by(|x, y| (x.0 - r).abs().total_cmp(&(y.0 - r).abs()))
+                        .map_or(f32::NAN, |p| p.2)
+                } else {
+                    f32::NAN
+                },
+            }
+        })
+        .collect()
+}
+
+/// Weighted least-squares `col = a·row + b` through (row, col, _) samples sorted by row, each
+/// sample weighing the rows it stands for (half the row distance to each neighbour). `None`
+/// without two distinct rows (a weighted spread of the rows under one row).
+fn fit_col_of_row(samples: &[(f64, f64, f32)]) -> Option<(f64, f64)> {
+    let n = samples.len();
+    if n < 2 {
+        return None;
+    }
+    let weight = |i: usize| 0.5 * (samples[(i + 1).min(n - 1)].0 - samples[i.saturating_sub(1)].0);
+    let (mut sw, mut sr, mut sc) = (0.0, 0.0, 0.0);
+    for (i, p) in samples.iter().enumerate() {
+        let w = weight(i);
+        sw += w;
+        sr += w * p.0;
+        sc += w * p.1;
+    }
+    if sw <= 1e-9 {
+        return None;
+    }
+    let (mr, mc) = (sr / sw, sc / sw);
+    let (mut num, mut den) = (0.0, 0.0);
+    for (i, p) in samples.iter().enumerate() {
+        let w = weight(i);
+        num += w * (p.0 - mr) * (p.1 - mc);
+        den += w * (p.0 - mr) * (p.0 - mr);
+    }
+    // A spread of under a row (den/sw is the weighted variance of the rows): no slope.
+    if den <= 1e-9 || den / sw < 1.0 {
+        return None;
+    }
+    let a = num / den;
+    Some((a, mc - a * mr))
+}
+
 /// The camera pose and its relation to the row, as written to `NNNN.pose.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PoseRecord {
@@ -223,5 +394,132 @@ mod tests {
         assert!(!pts[0].visible);
         assert!(pts[3].visible && pts[2].visible);
         assert!(pts[0].col.is_finite());
+    }
+
+    /// A garden whose two corridor rows have crowns of one radius, in pairs facing each other
+    /// across the corridor, trunks exactly on the planting lines: the free corridor is centred
+    /// on the planting midline.
+    fn even_garden(curve: crate::garden::RowCurve) -> Garden {
+        let mut g = Garden::generate(
+            &GardenSpec {
+                ground_roughness: 0.0,
+                curve,
+                ..GardenSpec::default()
+            },
+            3,
+        )
+        .unwrap();
+        let l = g.corridor_left_row();
+        let template = g.plants[0].clone();
+        let mut plants = Vec::new();
+        // As the generator plants them (same x grid on both rows), without its jitter.
+        for k in 0..=30 {
+            let x = k as f32;
+            for row in [l - 1, l] {
+                let y = g.row_y(row, x);
+                plants.push(crate::garden::Plant {
+                    base: Vec3::new(x, y, g.terrain.height(x, y)),
+                    radius: 0.9,
+                    row,
+                    ..template.clone()
+                });
+            }
+        }
+        g.plants = plants;
+        g
+    }
+
+    fn camera_at(g: &Garden, x: f32, lateral: f32, yaw: f32) -> Camera {
+        let c = g.corridor_centre(x);
+        Camera::new(
+            Intrinsics::default(),
+            CameraPose {
+                position: Vec3::new(x, c.y + lateral, c.z + 0.6),
+                yaw: g.heading(x) + yaw,
+                pitch: 32f32.to_radians(),
+                roll: 0.0,
+            },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn free_centre_of_equal_crowns_is_the_planting_midline() {
+        use crate::garden::RowCurve;
+        for curve in [
+            RowCurve::Straight,
+            RowCurve::Arc { radius: -60.0 },
+            RowCurve::SCurve {
+                amplitude: 1.0,
+                wavelength: 40.0,
+            },
+        ] {
+            let g = even_garden(curve);
+            for (x, lat, yaw) in [(5.0, 0.0, 0.0), (7.0, 0.15, 0.06), (4.0, -0.1, -0.08)] {
+                let cam = camera_at(&g, x, lat, yaw);
+                let rows = vertex_rows(208);
+                let truth = centre_line(&g, &cam, &rows);
+                let free = free_centre_line(&g, &cam, &rows);
+                for f in &free {
+                    assert!(f.visible, "{curve:?} {x} {f:?}");
+                    assert!(f.distance.is_finite());
+                }
+                // Compared as `goji eval` compares lines: the straight fits' angle and bottom
+                // offset. Straight rows agree exactly; curved ones see a bending midline and
+                // crown edges out of phase (see `free_centre_line`).
+                let fit = |p: &[LinePoint]| {
+                    let s: Vec<(f64, f64, f32)> = p
+                        .iter()
+                        .map(|p| (p.row as f64, f64::from(p.col), 0.0))
+                        .collect();
+                    fit_col_of_row(&s).unwrap()
+                };
+                let ((at, bt), (af, bf)) = (fit(&truth), fit(&free));
+                let angle = (at.atan() - af.atan()).abs().to_degrees();
+                let offset = ((at * 207.0 + bt) - (af * 207.0 + bf)).abs();
+                let (max_a, max_o) = match curve {
+                    RowCurve::Straight => (0.05, 0.2),
+                    RowCurve::Arc { .. } => (1.0, 2.0),
+                    RowCurve::SCurve { .. } => (3.0, 4.5),
+                };
+                assert!(
+                    angle < max_a && offset < max_o,
+                    "{curve:?} {x}: {angle} deg {offset} px\n{truth:?}\n{free:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn free_centre_follows_the_smaller_crowns() {
+        // Bigger crowns on the left row push the free corridor to the right (higher columns).
+        let mut g = even_garden(crate::garden::RowCurve::Straight);
+        let l = g.corridor_left_row();
+        for p in g.plants.iter_mut().filter(|p| p.row == l) {
+            p.radius = 1.1;
+        }
+        let cam = camera_at(&g, 5.0, 0.0, 0.0);
+        let rows = vertex_rows(208);
+        let truth = centre_line(&g, &cam, &rows);
+        let free = free_centre_line(&g, &cam, &rows);
+        assert!(free[3].col > truth[3].col + 10.0, "{truth:?} {free:?}");
+        // Without crowns there is no free line: invisible, the planting columns kept.
+        g.plants.clear();
+        let free = free_centre_line(&g, &cam, &rows);
+        for (t, f) in truth.iter().zip(&free) {
+            assert!(!f.visible);
+            assert_eq!(t.col, f.col);
+        }
+    }
+
+    #[test]
+    fn free_centre_rows_above_the_horizon_are_invisible() {
+        let g = even_garden(crate::garden::RowCurve::Straight);
+        let mut cam = camera_at(&g, 5.0, 0.1, 0.03);
+        cam.pose.pitch = 5f32.to_radians();
+        let pts = free_centre_line(&g, &cam, &vertex_rows(208));
+        assert!(!pts[0].visible, "{pts:?}");
+        assert!(pts[3].visible && pts[2].visible, "{pts:?}");
+        assert!(pts.iter().all(|p| p.col.is_finite()));
     }
 }

@@ -132,6 +132,71 @@ fn a_line_file_needs_four_finite_points_inside_the_image() {
 }
 
 #[test]
+fn the_free_line_is_optional_and_checked_like_the_line() {
+    let parse = |text: &str| images::parse_line(Path::new("x.line.json"), text);
+    // Old files: no free line.
+    let t =
+        parse(r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"visible":[true,true,true,true]}"#).unwrap();
+    assert_eq!(t.free, None);
+    assert!(t.free_line().is_none());
+    // New files: the free line's visible points only.
+    let t = parse(
+        r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"visible":[true,true,true,true],"free_cols":[1,2,3,4.5],"free_visible":[false,true,true,true]}"#,
+    )
+    .unwrap();
+    assert_eq!(t.free, Some(vec![(3.0, 2.0), (5.0, 3.0), (7.0, 4.5)]));
+    assert_eq!(t.free_line().unwrap().points.len(), 3);
+    // free_visible is optional like visible: all visible.
+    let t = parse(r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_cols":[1,2,3,4]}"#).unwrap();
+    assert_eq!(t.free.unwrap().len(), 4);
+    let cases = [
+        (
+            r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_cols":[1,2,3]}"#,
+            "free_cols and free_visible must have one value per row (4), got 3 and none",
+        ),
+        (
+            r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_cols":[1,2,3,4],"free_visible":[true]}"#,
+            "got 4 and 1",
+        ),
+        (
+            r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_visible":[true,true,true,true]}"#,
+            "free_visible without free_cols",
+        ),
+        (
+            r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_cols":[1,2,3,1e999]}"#,
+            "bad line file",
+        ),
+        (
+            r#"{"rows":[0,3,5,7],"cols":[8,8,8,8],"free_cols":[1,2,3,null]}"#,
+            "bad line file",
+        ),
+        (
+            r#"{"rows":[0,3,5,300],"cols":[8,8,8,8],"visible":[true,true,true,false],"free_cols":[1,2,3,4]}"#,
+            "row 300 is outside the 8-row image",
+        ),
+    ];
+    for (text, want) in cases {
+        let d = small_dataset("free-line");
+        std::fs::write(d.join("0002.line.json"), text).unwrap();
+        let e = load_error(&d, Split::All);
+        assert_mentions(&e, &["0002.line.json", want]);
+    }
+    // A free point outside the image that is not visible: accepted.
+    let d = small_dataset("free-line-invisible");
+    std::fs::write(
+        d.join("0002.line.json"),
+        r#"{"rows":[0,3,5,300],"cols":[8,8,8,8],"visible":[true,true,true,false],"free_cols":[1,2,3,4],"free_visible":[true,true,true,false]}"#,
+    )
+    .unwrap();
+    let frames = images::load_frames(&images::select(&d, Split::All).unwrap()).unwrap();
+    assert!(frames.iter().any(|f| {
+        f.line
+            .as_ref()
+            .is_some_and(|l| l.free.as_ref().is_some_and(|p| p.len() == 3))
+    }));
+}
+
+#[test]
 fn empty_truncated_and_oversized_images_are_named() {
     for victim in ["0001.png", "0001.mask.png"] {
         let d = small_dataset("empty");

@@ -81,6 +81,9 @@ fn dataset_twice_gives_identical_files() {
     let v: serde_json::Value = serde_json::from_str(&line).unwrap();
     assert_eq!(v["rows"], serde_json::json!([0, 69, 138, 207]));
     assert_eq!(v["cols"].as_array().unwrap().len(), 4);
+    // The second truth, the free corridor's centre: same rows, four columns.
+    assert_eq!(v["free_cols"].as_array().unwrap().len(), 4);
+    assert_eq!(v["free_visible"].as_array().unwrap().len(), 4);
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -199,9 +199,17 @@ fn check_report(v: &serde_json::Value, n: usize) {
     let obj = v.as_object().unwrap();
     let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
     keys.sort_unstable();
+    // The test dataset is rendered by `goji dataset`, so it has the free line too.
     assert_eq!(
         keys,
-        ["calibration", "images", "mean", "median", "timing_ns"]
+        [
+            "calibration",
+            "calibration_free",
+            "images",
+            "mean",
+            "median",
+            "timing_ns"
+        ]
     );
     let images = v["images"].as_array().unwrap();
     assert_eq!(images.len(), n);
@@ -223,6 +231,8 @@ fn check_report(v: &serde_json::Value, n: usize) {
                 "angle_err_deg",
                 "confidence",
                 "confident",
+                "free_angle_err_deg",
+                "free_offset_err_px",
                 "match",
                 "name",
                 "offset_err_px",
@@ -238,6 +248,8 @@ fn check_report(v: &serde_json::Value, n: usize) {
         // Every rendered frame has a line.json with visible points.
         assert!(img["angle_err_deg"].as_f64().unwrap() >= 0.0);
         assert!(img["offset_err_px"].as_f64().unwrap() >= 0.0);
+        assert!(img["free_angle_err_deg"].as_f64().unwrap() >= 0.0);
+        assert!(img["free_offset_err_px"].as_f64().unwrap() >= 0.0);
     }
     let mut k: Vec<&str> = v["mean"]
         .as_object()
@@ -250,6 +262,8 @@ fn check_report(v: &serde_json::Value, n: usize) {
         k,
         [
             "angle_err_deg",
+            "free_angle_err_deg",
+            "free_offset_err_px",
             "match",
             "offset_err_px",
             "precision",
@@ -266,7 +280,22 @@ fn check_report(v: &serde_json::Value, n: usize) {
         .map(String::as_str)
         .collect();
     k.sort_unstable();
-    assert_eq!(k, ["angle_err_deg", "offset_err_px"]);
+    assert_eq!(
+        k,
+        [
+            "angle_err_deg",
+            "free_angle_err_deg",
+            "free_offset_err_px",
+            "offset_err_px"
+        ]
+    );
+    // The calibration against the free line has the calibration's keys.
+    let keys = |o: &serde_json::Value| {
+        let mut k: Vec<String> = o.as_object().unwrap().keys().cloned().collect();
+        k.sort_unstable();
+        k
+    };
+    assert_eq!(keys(&v["calibration"]), keys(&v["calibration_free"]));
     let t = v["timing_ns"].as_object().unwrap();
     let mut k: Vec<&str> = t.keys().map(String::as_str).collect();
     k.sort_unstable();
@@ -482,10 +511,35 @@ fn line_fit_and_errors_match_hand_computation() {
         )
         .unwrap();
     d.line = goji_core::line::NavLine::from_octagon(&oct, 208);
-    let truth = images::TrueLine {
-        points: pts.to_vec(),
-    };
+    let truth = images::TrueLine::new(pts.to_vec());
     let (angle, offset) = line_errors(&d, &truth, 208).unwrap();
     assert!((angle - 0.5f64.atan().to_degrees()).abs() < 1e-9, "{angle}");
     assert!((offset - 86.5).abs() < 1e-9, "{offset}");
+}
+
+#[test]
+fn eval_of_a_dataset_without_free_lines_has_null_free_errors() {
+    // Files written before the free line: the same keys, null errors, no calibration_free.
+    let d = copy_dataset("no-free");
+    for e in std::fs::read_dir(&d).unwrap() {
+        let p = e.unwrap().path();
+        if p.to_str().unwrap().ends_with(".line.json") {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            let o = v.as_object_mut().unwrap();
+            assert!(o.remove("free_cols").is_some() && o.remove("free_visible").is_some());
+            std::fs::write(&p, v.to_string()).unwrap();
+        }
+    }
+    let o = goji(&["eval", d.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v.get("calibration_free").is_none());
+    assert!(v["calibration"].is_object());
+    for img in v["images"].as_array().unwrap() {
+        assert!(img["angle_err_deg"].as_f64().is_some());
+        assert!(img["free_angle_err_deg"].is_null() && img["free_offset_err_px"].is_null());
+    }
+    assert!(v["median"]["free_angle_err_deg"].is_null());
+    assert!(v["mean"]["free_offset_err_px"].is_null());
 }

@@ -117,6 +117,24 @@ fn table(reports: &[(&str, EvalReport)]) {
     }
     println!("{row}");
     for (name, r) in reports {
+        let n = r
+            .images
+            .iter()
+            .filter(|i| i.free_angle_err_deg.is_some())
+            .count();
+        if n > 0 {
+            println!(
+                "{name}: against the free corridor's centre ({n} frames): median {} deg, {} px; mean {} deg, {} px (planting midline: median {} deg, {} px)",
+                opt(r.median.free_angle_err_deg, 2),
+                opt(r.median.free_offset_err_px, 1),
+                opt(r.mean.free_angle_err_deg, 2),
+                opt(r.mean.free_offset_err_px, 1),
+                opt(r.median.angle_err_deg, 2),
+                opt(r.median.offset_err_px, 1),
+            );
+        }
+    }
+    for (name, r) in reports {
         let t = r.timing_ns;
         let ms = |v: u64| v as f64 / 1e6;
         println!(
@@ -180,7 +198,15 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         let rows: Vec<_> = r
             .images
             .iter()
-            .map(|i| (i.name.clone(), i.sample(), i.no_line, i.evidence))
+            .map(|i| {
+                (
+                    i.name.clone(),
+                    i.sample(),
+                    i.no_line,
+                    i.evidence,
+                    i.free_angle_err_deg.zip(i.free_offset_err_px),
+                )
+            })
             .collect();
         goji_sim::tools::write_atomic(
             p,
@@ -217,6 +243,12 @@ pub fn run(a: Args) -> Result<(), ToolError> {
                 "{name}: {}",
                 goji_sim::tools::calibration::table(&r.calibration)
             );
+            if let Some(c) = &r.calibration_free {
+                print!(
+                    "{name}, against the free corridor's centre: {}",
+                    goji_sim::tools::calibration::table(c)
+                );
+            }
         }
     }
     Ok(())

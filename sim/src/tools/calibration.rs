@@ -167,19 +167,28 @@ pub fn table(c: &Calibration) -> String {
 }
 
 /// Header of [`evidence_csv`].
-pub const CSV_HEADER: &str = "name,confidence,confident,no_line,angle_err_deg,offset_err_px,fit_q16,soil_q16,separability_q16,valley_q16,chord0_q6,chord1_q6,chord2_q6,chord3_q6,narrowing_q6,kink_q6,clipped,polish_gain_q16,edge_line,edge_inliers_left,edge_inliers_right,edge_spread_left_q6,edge_spread_right_q6,line_shift_q6";
+pub const CSV_HEADER: &str = "name,confidence,confident,no_line,angle_err_deg,offset_err_px,fit_q16,soil_q16,separability_q16,valley_q16,chord0_q6,chord1_q6,chord2_q6,chord3_q6,narrowing_q6,kink_q6,clipped,polish_gain_q16,edge_line,edge_inliers_left,edge_inliers_right,edge_spread_left_q6,edge_spread_right_q6,line_shift_q6,free_angle_err_deg,free_offset_err_px";
+
+/// One frame of [`evidence_csv`]: name, the calibration's sample, the no-line reason, the
+/// evidence and the (angle, offset) errors against the free corridor's centre.
+pub type CsvRow = (String, Sample, Option<NoLine>, Evidence, Option<(f64, f64)>);
 
 /// One CSV row per frame: name, confidence, whether confident, the no-line reason (empty for a
-/// line), the errors (empty without a true line) and the evidence.
-pub fn evidence_csv(rows: &[(String, Sample, Option<NoLine>, Evidence)]) -> String {
+/// line), the errors (empty without a true line), the evidence, then the errors against the free
+/// corridor's centre (empty without a free line; last, so the earlier columns keep their places).
+pub fn evidence_csv(rows: &[CsvRow]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
-    for (name, s, no_line, e) in rows {
-        let (a, o) = s.errors.map_or((String::new(), String::new()), |(a, o)| {
+    let errs = |e: Option<(f64, f64)>| {
+        e.map_or((String::new(), String::new()), |(a, o)| {
             (format!("{a:.4}"), format!("{o:.3}"))
-        });
+        })
+    };
+    for (name, s, no_line, e, free) in rows {
+        let (a, o) = errs(s.errors);
+        let (fa, fo) = errs(*free);
         out += &format!(
-            "{name},{},{},{},{a},{o},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{name},{},{},{},{a},{o},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{fa},{fo}\n",
             s.confidence,
             u8::from(s.confident),
             no_line.map_or_else(String::new, |w| w.to_string()),
@@ -274,12 +283,14 @@ mod tests {
                 s(3, false, None),
                 Some(NoLine::PoorFit),
                 Evidence::default(),
+                None,
             ),
             (
                 "0002".to_string(),
                 s(200, true, Some((1.5, 3.25))),
                 None,
                 Evidence::default(),
+                Some((0.75, 2.5)),
             ),
         ];
         let text = evidence_csv(&rows);
@@ -291,5 +302,7 @@ mod tests {
         }
         assert!(lines[1].starts_with("0001,3,0,poor-fit,,,"), "{}", lines[1]);
         assert!(lines[2].starts_with("0002,200,1,,1.5000,3.250,"));
+        assert!(lines[1].ends_with(",,"), "{}", lines[1]);
+        assert!(lines[2].ends_with(",0.7500,2.500"), "{}", lines[2]);
     }
 }

@@ -9,6 +9,12 @@
 //! - angle error = `|atan a_detected − atan a_true|` in degrees, and offset error =
 //!   `|x_detected(H−1) − x_true(H−1)|` in pixels, each line the least-squares `x = a·row + b`
 //!   through its points (the detected I, J, K, L; the true line's *visible* points, at least 2).
+//! - `free_angle_err_deg`, `free_offset_err_px`: the same errors against the free corridor's
+//!   centre (`free_cols` of `line.json`, see `goji_sim::truth::free_centre_line`), a second truth:
+//!   the planting midline stays the truth, the free centre separates the detector's own error
+//!   from the truth's ambiguity (crowns of random size make the visible corridor off-centre).
+//!   `null` when the file has no free line; `calibration_free` is the calibration against it,
+//!   present when any frame has one.
 //!
 //! Timing: `net`, `otsu` (histogram + threshold + packing) and `denoise` are measured by running
 //! those core functions on the frame one after the other on buffers of our own (they are what
@@ -43,6 +49,10 @@ pub struct ImageResult {
     pub angle_err_deg: Option<f64>,
     /// Pixels at the bottom row; `null` without a usable true line.
     pub offset_err_px: Option<f64>,
+    /// Degrees against the free corridor's centre; `null` without a usable free line.
+    pub free_angle_err_deg: Option<f64>,
+    /// Pixels at the bottom row against the free corridor's centre; `null` without one.
+    pub free_offset_err_px: Option<f64>,
     /// The detector trusts its line.
     pub confident: bool,
     /// The detector's confidence, 0–255.
@@ -50,6 +60,9 @@ pub struct ImageResult {
     /// The dataset has a usable true line for this frame (not in the JSON).
     #[serde(skip)]
     pub has_truth: bool,
+    /// The dataset has a usable free line for this frame (not in the JSON).
+    #[serde(skip)]
+    pub has_free_truth: bool,
     /// Why there is no line (not in the JSON).
     #[serde(skip)]
     pub no_line: Option<goji_core::NoLine>,
@@ -72,6 +85,10 @@ pub struct Means {
     pub angle_err_deg: Option<f64>,
     /// Mean offset error (px).
     pub offset_err_px: Option<f64>,
+    /// Mean angle error against the free corridor's centre (deg).
+    pub free_angle_err_deg: Option<f64>,
+    /// Mean offset error against the free corridor's centre (px).
+    pub free_offset_err_px: Option<f64>,
 }
 
 /// Medians of the line errors.
@@ -81,6 +98,10 @@ pub struct Medians {
     pub angle_err_deg: Option<f64>,
     /// Median offset error (px).
     pub offset_err_px: Option<f64>,
+    /// Median angle error against the free corridor's centre (deg).
+    pub free_angle_err_deg: Option<f64>,
+    /// Median offset error against the free corridor's centre (px).
+    pub free_offset_err_px: Option<f64>,
 }
 
 /// Median nanoseconds per stage.
@@ -111,6 +132,10 @@ pub struct EvalReport {
     pub timing_ns: Timing,
     /// Confidence against the real line error.
     pub calibration: super::calibration::Calibration,
+    /// Confidence against the error from the free corridor's centre; only when some frame has
+    /// a free line.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration_free: Option<super::calibration::Calibration>,
 }
 
 /// Least-squares `x = a·row + b` through `points` (row, col); `None` with fewer than two distinct
@@ -291,6 +316,10 @@ pub fn evaluate(
             .line
             .as_ref()
             .and_then(|t| line_errors(&d, t, geometry.height()));
+        let free = l.line.as_ref().and_then(TrueLine::free_line);
+        let free_errs = free
+            .as_ref()
+            .and_then(|t| line_errors(&d, t, geometry.height()));
         images.push(ImageResult {
             name: l.files.name.clone(),
             precision: 1.0 - f64::from(p_diff) / px,
@@ -298,12 +327,15 @@ pub fn evaluate(
             match_: f64::from(d.fitness.as_f32()),
             angle_err_deg: errs.map(|e| e.0),
             offset_err_px: errs.map(|e| e.1),
+            free_angle_err_deg: free_errs.map(|e| e.0),
+            free_offset_err_px: free_errs.map(|e| e.1),
             confident: d.is_confident(),
             confidence: d.confidence,
             has_truth: l
                 .line
                 .as_ref()
                 .is_some_and(|t| fit_line(&t.points).is_some()),
+            has_free_truth: free.is_some_and(|t| fit_line(&t.points).is_some()),
             no_line: d.no_line,
             evidence: d.evidence,
         });
@@ -311,6 +343,8 @@ pub fn evaluate(
     }
     let angles: Vec<f64> = images.iter().filter_map(|i| i.angle_err_deg).collect();
     let offsets: Vec<f64> = images.iter().filter_map(|i| i.offset_err_px).collect();
+    let free_angles: Vec<f64> = images.iter().filter_map(|i| i.free_angle_err_deg).collect();
+    let free_offsets: Vec<f64> = images.iter().filter_map(|i| i.free_offset_err_px).collect();
     let [t_net, t_otsu, t_denoise, t_fit, t_total] = times.map(median_u64);
     Ok(EvalReport {
         mean: Means {
@@ -319,10 +353,14 @@ pub fn evaluate(
             match_: mean(images.iter().map(|i| i.match_)).unwrap_or(0.0),
             angle_err_deg: mean(angles.iter().copied()),
             offset_err_px: mean(offsets.iter().copied()),
+            free_angle_err_deg: mean(free_angles.iter().copied()),
+            free_offset_err_px: mean(free_offsets.iter().copied()),
         },
         median: Medians {
             angle_err_deg: median(angles),
             offset_err_px: median(offsets),
+            free_angle_err_deg: median(free_angles),
+            free_offset_err_px: median(free_offsets),
         },
         timing_ns: Timing {
             net: t_net,
@@ -335,6 +373,15 @@ pub fn evaluate(
             &images.iter().map(ImageResult::sample).collect::<Vec<_>>(),
             cfg.min_confidence,
         ),
+        calibration_free: images.iter().any(|i| i.has_free_truth).then(|| {
+            super::calibration::calibrate(
+                &images
+                    .iter()
+                    .map(ImageResult::free_sample)
+                    .collect::<Vec<_>>(),
+                cfg.min_confidence,
+            )
+        }),
         images,
     })
 }
@@ -347,6 +394,16 @@ impl ImageResult {
             confident: self.confident,
             errors: self.angle_err_deg.zip(self.offset_err_px),
             has_truth: self.has_truth,
+        }
+    }
+
+    /// The calibration's view of this frame against the free corridor's centre.
+    pub fn free_sample(&self) -> super::calibration::Sample {
+        super::calibration::Sample {
+            confidence: self.confidence,
+            confident: self.confident,
+            errors: self.free_angle_err_deg.zip(self.free_offset_err_px),
+            has_truth: self.has_free_truth,
         }
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! A dataset folder holds, per frame `STEM`: `STEM.png` or `STEM.jpg`/`.jpeg` (RGB), `STEM.mask.png`
 //! (grey, plant = non-zero) and optionally `STEM.line.json` (`{"rows":[…],"cols":[…]}`, optional
-//! `"visible":[…]`). A frame is any image whose stem is all digits (`0001`) or that has a mask
+//! `"visible":[…]`, and optional `"free_cols":[…]` with optional `"free_visible":[…]`: the free
+//! corridor's centre on the same rows, a second truth, see `goji_sim::truth::free_centre_line`). A frame is any image whose stem is all digits (`0001`) or that has a mask
 //! beside it; an all-digit image without a mask, or a mask without an image, is an error, so a
 //! half-copied dataset is noticed instead of silently shrinking. Other images (`contact-sheet.png`)
 //! are ignored. `split.json` (`{"train":[stems],"test":[stems]}`), if present, names the split.
@@ -92,6 +93,22 @@ pub fn decode_mask(
 pub struct TrueLine {
     /// Visible (row, col) points, top to bottom.
     pub points: Vec<(f64, f64)>,
+    /// The free corridor's centre (`free_cols`, `free_visible`), visible points only; `None` when
+    /// the file has no `free_cols` (files written before it).
+    pub free: Option<Vec<(f64, f64)>>,
+}
+
+impl TrueLine {
+    /// A line of the given visible points, without a free line.
+    pub fn new(points: Vec<(f64, f64)>) -> TrueLine {
+        TrueLine { points, free: None }
+    }
+
+    /// The free corridor's centre as a line of its own (its points in `points`), if the file had
+    /// one.
+    pub fn free_line(&self) -> Option<TrueLine> {
+        self.free.clone().map(TrueLine::new)
+    }
 }
 
 #[derive(serde::Deserialize)]
@@ -100,6 +117,10 @@ struct LineFile {
     cols: Vec<f64>,
     #[serde(default)]
     visible: Option<Vec<bool>>,
+    #[serde(default)]
+    free_cols: Option<Vec<f64>>,
+    #[serde(default)]
+    free_visible: Option<Vec<bool>>,
 }
 
 /// Reads `STEM.line.json`; invisible points (the simulator extrapolates them) are dropped.
@@ -133,19 +154,51 @@ pub fn parse_line(path: &Path, text: &str) -> Result<TrueLine, ToolError> {
     if f.rows.iter().chain(&f.cols).any(|v| !v.is_finite()) {
         return Err(ToolError::dataset(path, "non-finite row or column"));
     }
-    let points = f
-        .rows
-        .iter()
-        .zip(&f.cols)
-        .enumerate()
-        .filter(|(i, _)| {
-            f.visible
+    if f.free_visible.is_some() && f.free_cols.is_none() {
+        return Err(ToolError::dataset(path, "free_visible without free_cols"));
+    }
+    if let Some(fc) = &f.free_cols {
+        if fc.len() != f.rows.len()
+            || f.free_visible
                 .as_ref()
-                .is_none_or(|v| v.get(*i).copied().unwrap_or(false))
-        })
-        .map(|(_, (&r, &c))| (r, c))
-        .collect();
-    Ok(TrueLine { points })
+                .is_some_and(|v| v.len() != f.rows.len())
+        {
+            return Err(ToolError::dataset(
+                path,
+                format!(
+                    "free_cols and free_visible must have one value per row ({}), got {} and {}",
+                    f.rows.len(),
+                    fc.len(),
+                    f.free_visible
+                        .as_ref()
+                        .map_or_else(|| "none".to_string(), |v| v.len().to_string())
+                ),
+            ));
+        }
+        if fc.iter().any(|v| !v.is_finite()) {
+            return Err(ToolError::dataset(path, "non-finite free column"));
+        }
+    }
+    let visible = |flags: &Option<Vec<bool>>, cols: &[f64]| -> Vec<(f64, f64)> {
+        f.rows
+            .iter()
+            .zip(cols)
+            .enumerate()
+            .filter(|(i, _)| {
+                flags
+                    .as_ref()
+                    .is_none_or(|v| v.get(*i).copied().unwrap_or(false))
+            })
+            .map(|(_, (&r, &c))| (r, c))
+            .collect()
+    };
+    Ok(TrueLine {
+        points: visible(&f.visible, &f.cols),
+        free: f
+            .free_cols
+            .as_deref()
+            .map(|fc| visible(&f.free_visible, fc)),
+    })
 }
 
 /// The files of one labelled frame.
@@ -350,12 +403,13 @@ fn load_unchecked(files: &FrameFiles) -> Result<Labelled, ToolError> {
     })
 }
 
-/// A visible line point must lie on a row of the image.
+/// A visible line point (of either line) must lie on a row of the image.
 fn check_line_rows(l: &Labelled) -> Result<(), ToolError> {
     if let (Some(line), Some(path)) = (&l.line, &l.files.line)
         && let Some(&(row, _)) = line
             .points
             .iter()
+            .chain(line.free.iter().flatten())
             .find(|(r, _)| !(0.0..l.rgb.height as f64).contains(r))
     {
         return Err(ToolError::dataset(
