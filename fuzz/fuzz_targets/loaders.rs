@@ -89,10 +89,15 @@ fn dataset(data: &[u8], flags: u8) {
                 assert_eq!(f.plant.len(), f.rgb.width * f.rgb.height);
                 assert_eq!(f.rgb.data.len(), 3 * f.plant.len());
                 if let Some(l) = &f.line {
-                    assert!(l.points.len() <= LINE_POINTS);
-                    assert!(l.points.iter().all(|&(r, c)| {
+                    let inside = |&(r, c): &(f64, f64)| {
                         r.is_finite() && c.is_finite() && r >= 0.0 && r < f.rgb.height as f64
-                    }));
+                    };
+                    assert!(l.points.len() <= LINE_POINTS);
+                    assert!(l.points.iter().all(inside));
+                    // The second truth (the free corridor's centre) obeys the same rules.
+                    let free = l.free.as_deref().unwrap_or(&[]);
+                    assert!(free.len() <= LINE_POINTS);
+                    assert!(free.iter().all(inside));
                 }
             }
         }
@@ -129,8 +134,11 @@ fuzz_target!(|data: &[u8]| {
         }
         2 => {
             if let Ok(l) = parse_line(Path::new("f.line.json"), &String::from_utf8_lossy(rest)) {
+                let finite = |(r, c): &(f64, f64)| r.is_finite() && c.is_finite();
                 assert!(l.points.len() <= LINE_POINTS);
-                assert!(l.points.iter().all(|(r, c)| r.is_finite() && c.is_finite()));
+                assert!(l.points.iter().all(finite));
+                let free = l.free.as_deref().unwrap_or(&[]);
+                assert!(free.len() <= LINE_POINTS && free.iter().all(finite));
             }
         }
         3 => {
