@@ -145,12 +145,28 @@ pub struct ControlParams {
     pub look_ahead: f32,
     /// Smallest look-ahead (m).
     pub look_ahead_min: f32,
-    /// Ground points captured within this much driving (m) make the row estimate.
+    /// Ground points captured within this much driving (m) make the row estimate, on a row
+    /// bending at `curvature_ref` or more.
     pub window: f32,
-    /// Lateral noise of one ground point at zero range (m).
+    /// Lateral noise of one ground point at zero range (m), on a bending row.
     pub sigma_near: f32,
-    /// Growth of that noise per metre of range (m/m): one pixel covers more ground farther out.
+    /// Growth of that noise per metre of range (m/m), on a bending row: one pixel covers more
+    /// ground farther out.
     pub sigma_per_m: f32,
+    /// `window` on a straight row. Longer, with far points weighted more
+    /// (`straight_sigma_*`), because the error that matters there is not pixel noise but the
+    /// crowns: the near points see the one or two shrubs beside the robot, whose radii differ,
+    /// while the far points and a long window average many. On a bending row the detector's
+    /// straight image line is a chord of the curve, and its far points are the most biased, so
+    /// the tuning moves to `window`, `sigma_near` and `sigma_per_m` as the estimated curvature
+    /// grows to `curvature_ref`.
+    pub straight_window: f32,
+    /// `sigma_near` on a straight row (m).
+    pub straight_sigma_near: f32,
+    /// `sigma_per_m` on a straight row (m/m).
+    pub straight_sigma_per_m: f32,
+    /// Estimated curvature (1/m) at and above which the bending-row tuning applies fully.
+    pub curvature_ref: f32,
     /// Weight factor of points from clipped chords (0 = ignore them). They sit at the image
     /// centre and so say "the row is where the robot is": a strong, biased anchor.
     pub clipped_weight: f32,
@@ -186,6 +202,10 @@ impl Default for ControlParams {
             window: 4.0,
             sigma_near: 0.05,
             sigma_per_m: 0.03,
+            straight_window: 8.0,
+            straight_sigma_near: 0.10,
+            straight_sigma_per_m: 0.01,
+            curvature_ref: 0.0125,
             clipped_weight: 1.0,
             curvature_prior: 0.03,
             gate_offset: 0.15,
@@ -202,12 +222,16 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 15] = [
+    pub const NAMES: [&'static str; 19] = [
         "look_ahead",
         "look_ahead_min",
         "window",
         "sigma_near",
         "sigma_per_m",
+        "straight_window",
+        "straight_sigma_near",
+        "straight_sigma_per_m",
+        "curvature_ref",
         "clipped_weight",
         "curvature_prior",
         "gate_offset",
@@ -229,6 +253,10 @@ impl ControlParams {
             "window" => &mut self.window,
             "sigma_near" => &mut self.sigma_near,
             "sigma_per_m" => &mut self.sigma_per_m,
+            "straight_window" => &mut self.straight_window,
+            "straight_sigma_near" => &mut self.straight_sigma_near,
+            "straight_sigma_per_m" => &mut self.straight_sigma_per_m,
+            "curvature_ref" => &mut self.curvature_ref,
             "clipped_weight" => &mut self.clipped_weight,
             "curvature_prior" => &mut self.curvature_prior,
             "gate_offset" => &mut self.gate_offset,
@@ -263,6 +291,22 @@ impl ControlParams {
         self.validate()
     }
 
+    /// (window, sigma_near, sigma_per_m) for a row of estimated curvature `kappa`: linear from
+    /// the straight-row values at 0 to the bending-row ones at `curvature_ref`.
+    pub fn at_curvature(&self, kappa: f32) -> (f32, f32, f32) {
+        let t = if kappa.is_finite() {
+            (kappa.abs() / self.curvature_ref).min(1.0)
+        } else {
+            1.0
+        };
+        let mix = |straight: f32, bent: f32| straight + (bent - straight) * t;
+        (
+            mix(self.straight_window, self.window),
+            mix(self.straight_sigma_near, self.sigma_near),
+            mix(self.straight_sigma_per_m, self.sigma_per_m),
+        )
+    }
+
     /// Rejects nonsense tunings.
     pub fn validate(&self) -> Result<(), SimError> {
         check_range("control.look_ahead", self.look_ahead, 0.2, 10.0)?;
@@ -270,6 +314,20 @@ impl ControlParams {
         check_range("control.window", self.window, 0.1, 50.0)?;
         check_range("control.sigma_near", self.sigma_near, 0.001, 1.0)?;
         check_range("control.sigma_per_m", self.sigma_per_m, 0.0, 1.0)?;
+        check_range("control.straight_window", self.straight_window, 0.1, 50.0)?;
+        check_range(
+            "control.straight_sigma_near",
+            self.straight_sigma_near,
+            0.001,
+            1.0,
+        )?;
+        check_range(
+            "control.straight_sigma_per_m",
+            self.straight_sigma_per_m,
+            0.0,
+            1.0,
+        )?;
+        check_range("control.curvature_ref", self.curvature_ref, 1e-4, 1.0)?;
         check_range("control.clipped_weight", self.clipped_weight, 0.0, 1.0)?;
         check_range("control.curvature_prior", self.curvature_prior, 1e-4, 1.0)?;
         check_range("control.gate_offset", self.gate_offset, 0.01, 2.0)?;
@@ -504,7 +562,8 @@ impl Controller {
 
     /// Takes one measurement captured at odometry pose `at`, arriving when the robot is at `now`.
     ///
-    /// The measurement's ground points join those of the last `window` metres in the odometry
+    /// The measurement's ground points join those of the last `window` metres (see
+    /// [`ControlParams::at_curvature`]: longer on straight rows) in the odometry
     /// frame, each weighted by its range-dependent noise, and the row is refitted as a gentle
     /// quadratic around `now`: many frames' points average the detector's frame-to-frame jitter
     /// away, which no single frame can. Points far off the current estimate are dropped (the
@@ -526,6 +585,7 @@ impl Controller {
             return true;
         }
         let p = &self.params;
+        let (window, sigma_near, sigma_per_m) = p.at_curvature(self.fit.map_or(0.0, |f| 2.0 * f.c));
         let capture = Frame2::of(at);
         let mut fresh = [None; 4];
         for ((slot, &(x, y)), &clip) in fresh
@@ -536,7 +596,7 @@ impl Controller {
             if clip && p.clipped_weight <= 0.0 {
                 continue;
             }
-            let sigma = (p.sigma_near + p.sigma_per_m * x.abs())
+            let sigma = (sigma_near + sigma_per_m * x.abs())
                 / if clip { p.clipped_weight.sqrt() } else { 1.0 };
             let (ox, oy) = capture.lift((x, y));
             *slot = Some((
@@ -570,7 +630,7 @@ impl Controller {
         }
         self.dropped = 0;
         self.points.extend(kept);
-        let horizon = now.distance - p.window;
+        let horizon = now.distance - window;
         self.points.retain(|q| q.seen_at >= horizon);
         if let Some(f) = fit_row(&self.points, Frame2::of(now), p.curvature_prior * 0.5) {
             self.fit = Some(f);
@@ -679,6 +739,30 @@ mod tests {
             rows,
             cols_q6: cols,
         }
+    }
+
+    #[test]
+    fn tuning_moves_from_straight_to_bending_rows() {
+        let p = ControlParams::default();
+        let straight = (
+            p.straight_window,
+            p.straight_sigma_near,
+            p.straight_sigma_per_m,
+        );
+        let bent = (p.window, p.sigma_near, p.sigma_per_m);
+        assert_eq!(p.at_curvature(0.0), straight);
+        assert_eq!(p.at_curvature(p.curvature_ref), bent);
+        assert_eq!(p.at_curvature(-3.0 * p.curvature_ref), bent);
+        assert_eq!(p.at_curvature(f32::NAN), bent);
+        let half = p.at_curvature(-0.5 * p.curvature_ref);
+        assert!(
+            (half.0 - 0.5 * (straight.0 + bent.0)).abs() < 1e-5,
+            "{half:?}"
+        );
+        assert!(
+            (half.2 - 0.5 * (straight.2 + bent.2)).abs() < 1e-6,
+            "{half:?}"
+        );
     }
 
     #[test]
