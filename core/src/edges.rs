@@ -68,16 +68,37 @@ impl SideFit {
 
     /// This side's column at `row` (Q6 px, the edges' boundary columns), if fitted.
     pub fn col_q6(&self, row: i32) -> Option<i32> {
-        self.usable().then(|| {
-            let (p, q) = self.at(i64::from(row));
-            let v = div_round(p << FRAC_BITS, q);
-            v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
-        })
+        self.boundary_q6(i64::from(row)).map(clamp_q6)
     }
 
     fn usable(&self) -> bool {
         self.den > 0 && self.n > 1
     }
+
+    /// [`SideFit::col_q6`] before it is narrowed to `i32`.
+    fn boundary_q6(&self, row: i64) -> Option<i64> {
+        self.usable().then(|| {
+            let (p, q) = self.at(row);
+            div_round(p << FRAC_BITS, q)
+        })
+    }
+
+    /// This side's edge as a line through the vertex rows of an image
+    /// `height` tall, in the navigation line's pixel-index columns, if
+    /// fitted. With one side missing (a gap beside the robot) a controller
+    /// that knows the corridor's width can still place the centre from it.
+    pub fn line(&self, height: usize) -> Option<NavLine> {
+        let rows = NavLine::vertex_rows(height);
+        let mut cols_q6 = [0; 4];
+        for (col, &row) in cols_q6.iter_mut().zip(&rows) {
+            *col = clamp_q6(self.boundary_q6(i64::from(row))? - i64::from(ONE_PX / 2));
+        }
+        Some(NavLine { rows, cols_q6 })
+    }
+}
+
+fn clamp_q6(v: i64) -> i32 {
+    v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
 }
 
 /// Both sides and, when both are usable, the centre line.
@@ -262,26 +283,29 @@ pub fn edge_fit(soil: &Mask, guide: &Octagon, cfg: &EdgeConfig) -> EdgeFit {
         fit_side(left.get(..h).unwrap_or(&[]), cfg, min_points),
         fit_side(right.get(..h).unwrap_or(&[]), cfg, min_points),
     );
-    let line = (left.usable() && right.usable()).then(|| {
-        let mut line = NavLine {
-            rows: NavLine::vertex_rows(h),
-            cols_q6: [0; 4],
-        };
-        for (col, &row) in line.cols_q6.iter_mut().zip(&line.rows) {
-            // Each side's column in Q6, then their mean. Edges are pixel
-            // boundaries; the line is in pixel-index columns like the
-            // octagon's (pixel x is column x, its left boundary x − ½),
-            // hence the half pixel.
-            let side = |f: &SideFit| {
-                let (p, q) = f.at(i64::from(row));
-                div_round(p << FRAC_BITS, q)
-            };
-            let v = (side(&left) + side(&right)).div_euclid(2) - i64::from(ONE_PX / 2);
-            *col = v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
+    let mut line = NavLine {
+        rows: NavLine::vertex_rows(h),
+        cols_q6: [0; 4],
+    };
+    let mut both = true;
+    for (col, &row) in line.cols_q6.iter_mut().zip(&line.rows) {
+        // Each side's column in Q6, then their mean. Edges are pixel
+        // boundaries; the line is in pixel-index columns like the
+        // octagon's (pixel x is column x, its left boundary x − ½),
+        // hence the half pixel.
+        match (
+            left.boundary_q6(i64::from(row)),
+            right.boundary_q6(i64::from(row)),
+        ) {
+            (Some(l), Some(r)) => *col = clamp_q6((l + r).div_euclid(2) - i64::from(ONE_PX / 2)),
+            _ => both = false,
         }
-        line
-    });
-    EdgeFit { left, right, line }
+    }
+    EdgeFit {
+        left,
+        right,
+        line: both.then_some(line),
+    }
 }
 
 #[cfg(test)]
@@ -314,6 +338,12 @@ mod tests {
         assert_eq!(f.left.points, 150);
         assert_eq!(f.right.points, 138);
         assert_eq!(f.left.spread_q6, 0);
+        // The centre is the mean of the two sides' lines, to rounding.
+        let (l, r) = (f.left.line(208).unwrap(), f.right.line(208).unwrap());
+        for k in 0..4 {
+            let mean = (l.cols_q6[k] + r.cols_q6[k]).div_euclid(2);
+            assert!((line.cols_q6[k] - mean).abs() <= 1, "vertex {k}");
+        }
         for (&row, &col) in line.rows.iter().zip(&line.cols_q6) {
             // x_l = 150 − y, x_r ≈ 210 + 1.5 y → mean 180 + y/4 (± rounding of
             // y/2) as boundaries, half a pixel less as pixel-index columns.
@@ -350,6 +380,18 @@ mod tests {
         let f = edge_fit(&m, &guide, &EdgeConfig::DEFAULT);
         assert_eq!(f.right.points, 0);
         assert!(f.line.is_none());
+        assert!(f.right.line(208).is_none());
+        // The side that is there: boundary 120 + y/3, half a pixel less as
+        // pixel-index columns.
+        let left = f.left.line(208).expect("left side");
+        assert_eq!(left.rows, NavLine::vertex_rows(208));
+        for (&row, &col) in left.rows.iter().zip(&left.cols_q6) {
+            let want = (119.5 + f64::from(row) / 3.0) * 64.0;
+            assert!(
+                (f64::from(col) - want).abs() <= 32.0,
+                "row {row}: {col} vs {want}"
+            );
+        }
         let empty = Mask::new(Geometry::DEFAULT);
         assert!(
             edge_fit(&empty, &guide, &EdgeConfig::DEFAULT)

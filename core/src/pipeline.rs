@@ -235,6 +235,12 @@ pub struct Detection {
     /// What the confidence was computed from (all zero for frames the
     /// early gates stopped).
     pub evidence: Evidence,
+    /// The corridor's left and right edges as lines, where the edge
+    /// reading fitted them. Beside a gap ([`NoLine::OneEdge`], or
+    /// [`NoLine::Implausible`] when the gap shows the next row) the side
+    /// that is right still says where the corridor is, to a controller
+    /// that knows its width.
+    pub sides: [Option<NavLine>; 2],
 }
 
 impl Detection {
@@ -441,6 +447,7 @@ impl Workspace {
                     valley_q16: stats.otsu.valley_q16,
                     ..Evidence::default()
                 },
+                sides: [None; 2],
             });
         }
         self.index.build(&self.soil);
@@ -506,6 +513,12 @@ impl Workspace {
             evaluations: result.evaluations,
             stats,
             evidence,
+            sides: edges.map_or([None; 2], |e| {
+                [
+                    e.left.line(geometry.height()),
+                    e.right.line(geometry.height()),
+                ]
+            }),
         })
     }
 

@@ -3,7 +3,9 @@
 //! true errors at that moment. For finding where error and contacts come from.
 //!
 //! `cargo run --release -p goji-sim --example loop_diag -- PRESET SEED SPEED LENGTH [THREADS]`
-//! (env `FRAMES=1` prints every frame; otherwise a summary of measurement bias and noise).
+//! (env `FRAMES=1` prints every frame; otherwise a summary of measurement bias and noise, and
+//! the cross-track error per metre beside the free corridor's offset from the midline;
+//! `TUNE=name=value,…` sets controller tunings).
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
 use goji_sim::render::Frame;
@@ -14,12 +16,47 @@ struct Diag {
     last: Option<StepRecord>,
     /// (true offset, measured offset, true heading, measured heading) per confident frame.
     pairs: Vec<(f32, f32, f32, f32)>,
+    /// Per metre of row (by the body's x): (max |cross-track|, sum |cross-track|, steps,
+    /// sum of signed cross-track, sum of the free-corridor centre's offset from the midline).
+    per_metre: Vec<(f32, f32, u32, f32, f32)>,
+    /// The free corridor's centre minus the planting midline (m), every 0.1 m of x from 0.
+    free_offset: Vec<f32>,
     frames: bool,
 }
 
 impl LoopObserver for Diag {
+    fn on_start(&mut self, garden: &goji_sim::garden::Garden, _cfg: &LoopConfig) {
+        let n = (garden.spec.row_length * 10.0) as usize + 1;
+        self.free_offset = (0..n)
+            .map(|i| {
+                let x = i as f32 * 0.1;
+                goji_sim::truth::free_centre(garden, x)
+                    .map_or(0.0, |f| f.y - garden.corridor_centre(x).y)
+            })
+            .collect();
+    }
+
     fn on_step(&mut self, s: &StepRecord) {
         self.last = Some(*s);
+        let m = s.pose.position.x.max(0.0) as usize;
+        if self.per_metre.len() <= m {
+            self.per_metre.resize(m + 1, (0.0, 0.0, 0, 0.0, 0.0));
+        }
+        let free = self
+            .free_offset
+            .get((s.pose.position.x.max(0.0) * 10.0) as usize)
+            .copied()
+            .unwrap_or(0.0);
+        if let Some(b) = self.per_metre.get_mut(m) {
+            let e = s.cross_track.abs();
+            *b = (
+                b.0.max(e),
+                b.1 + e,
+                b.2 + 1,
+                b.3 + s.cross_track,
+                b.4 + free,
+            );
+        }
     }
 
     fn on_frame(&mut self, r: &FrameRecord, _frame: &Frame) {
@@ -31,21 +68,33 @@ impl LoopObserver for Diag {
         }
         if self.frames {
             println!(
-                "frame {:4} share {:.3} x {:6.2} ct {:+.3} he {:+.2}° meas {} conf {:3} line_err {:?} oct {:?}",
+                "frame {:4} share {:.3} x {:6.2} ct {:+.3} he {:+.2}° meas {} conf {:3} {:?} line_err {:?} oct {:?}",
                 r.index,
                 r.lower_plant_share,
                 r.pose.position.x,
                 s.cross_track,
                 s.heading_error.to_degrees(),
-                r.ground_line.map_or("none".to_string(), |g| format!(
-                    "{:+.3} {:+.2}° n{} {:.2}..{:.2}",
-                    g.offset(),
-                    g.heading().to_degrees(),
-                    g.points,
-                    g.range.0,
-                    g.range.1
-                )),
+                r.ground_line.map_or(
+                    match r.measurement {
+                        goji_sim::control::Measurement::Edge { line, left } => format!(
+                            "{} edge {:+.3} {:+.2}°",
+                            if left { "left" } else { "right" },
+                            line.offset(),
+                            line.heading().to_degrees()
+                        ),
+                        _ => "none".to_string(),
+                    },
+                    |g| format!(
+                        "{:+.3} {:+.2}° n{} {:.2}..{:.2}",
+                        g.offset(),
+                        g.heading().to_degrees(),
+                        g.points,
+                        g.range.0,
+                        g.range.1
+                    )
+                ),
                 r.detection.confidence,
+                r.detection.no_line,
                 r.line_error_px,
                 r.detection.octagon.x.map(|v| v / 64),
             );
@@ -110,6 +159,13 @@ fn main() {
     if let Some(v) = std::env::var("GATE").ok().and_then(|s| s.parse().ok()) {
         cfg.control.gate_offset = v;
     }
+    // TUNE="name=value,name=value": any ControlParams field (see `goji sim --tune`).
+    for kv in std::env::var("TUNE").unwrap_or_default().split(',') {
+        if let Some((k, v)) = kv.split_once('=') {
+            let v: f32 = v.parse().expect("TUNE value");
+            cfg.control.set(k, v).expect("TUNE name");
+        }
+    }
     let mut d = Diag {
         frames: std::env::var_os("FRAMES").is_some(),
         ..Diag::default()
@@ -131,5 +187,20 @@ fn main() {
         (bh / n).to_degrees(),
         (sh / n).sqrt().to_degrees()
     );
+    println!(
+        "per metre of row (cm): max |cross-track| / mean |cross-track| / mean cross-track / free centre − midline"
+    );
+    for (m, &(max, sum, n, signed, free)) in d.per_metre.iter().enumerate() {
+        if n > 0 {
+            let k = 100.0 / n as f32;
+            println!(
+                "  {m:3} m  {:5.1} / {:4.1} / {:+5.1} / {:+5.1}",
+                max * 100.0,
+                sum * k,
+                signed * k,
+                free * k
+            );
+        }
+    }
     println!("{}", serde_json::to_string(&s).expect("json"));
 }

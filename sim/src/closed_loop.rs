@@ -12,7 +12,7 @@ use std::collections::VecDeque;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use goji_core::pipeline::{Detection, DetectorConfig, Workspace};
+use goji_core::pipeline::{Detection, DetectorConfig, NoLine, Workspace};
 use goji_core::rng::SplitMix64;
 use goji_core::weights::Weights;
 use goji_core::{FrameView, octagon::Octagon};
@@ -398,6 +398,45 @@ pub fn run(
                     )
                 })
                 .flatten();
+            // The edges on the ground: both measure the corridor's width; one alone, on a frame
+            // beside a gap, still places the centre.
+            let sides = det
+                .sides
+                .map(|side| side.and_then(|l| crate::control::ground_line(&l, [true; 4], &level)));
+            if gl.is_some()
+                && let [Some(left), Some(right)] = &sides
+                && let Some(half) = crate::control::half_width(left, right)
+            {
+                controller.observe_half_width(half);
+            }
+            // One side only; or a far end too wide for a corridor (a gap showing the next row)
+            // where exactly one side is where the corridor's edge should be.
+            let one_edge = match (det.no_line, sides) {
+                (Some(NoLine::OneEdge), [Some(line), None]) => {
+                    Some(Measurement::Edge { line, left: true })
+                }
+                (Some(NoLine::OneEdge), [None, Some(line)]) => {
+                    Some(Measurement::Edge { line, left: false })
+                }
+                (Some(NoLine::Implausible), [Some(l), Some(r)]) => {
+                    match (
+                        controller.edge_is_plausible(&l, true, odo),
+                        controller.edge_is_plausible(&r, false, odo),
+                    ) {
+                        (true, false) => Some(Measurement::Edge {
+                            line: l,
+                            left: true,
+                        }),
+                        (false, true) => Some(Measurement::Edge {
+                            line: r,
+                            left: false,
+                        }),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+            controller.observe_plant_share(share);
             warm = det.is_confident().then_some(det.octagon);
             row_end_run = if share < cfg.row_end_share {
                 row_end_run + 1
@@ -407,7 +446,9 @@ pub fn run(
             let measurement = if row_end_run >= cfg.row_end_frames {
                 Measurement::RowEnd
             } else {
-                gl.map_or(Measurement::NoLine, Measurement::Line)
+                gl.map(Measurement::Line)
+                    .or(one_edge)
+                    .unwrap_or(Measurement::NoLine)
             };
             pending.push_back((step + latency_steps, measurement, odo));
 

@@ -9,8 +9,12 @@
 //! innovation gate that drops jumps no robot can make in a tenth of a second.
 //!
 //! Gating: without a confident line the robot holds its course (the stored line) for
-//! `hold_distance`, then drives slowly for `slow_distance`, then stops; a confident line resumes
-//! it. A row-end report stops it for good.
+//! `hold_distance` (longer where the view empties before a straight row's end), then drives
+//! slowly for `slow_distance`, then stops; a confident line resumes it. A frame that shows one
+//! plausible edge of the corridor places the centre half a corridor width from it. A row-end
+//! report stops it for good.
+
+use std::collections::VecDeque;
 
 use crate::camera::Camera;
 use crate::error::{SimError, check_range};
@@ -46,6 +50,13 @@ impl GroundLine {
         -self.slope.atan()
     }
 }
+
+/// Spacing (m) and span (m) of the driven path the controller remembers.
+const PATH_STEP: f32 = 0.25;
+const PATH_SPAN: f32 = 4.0;
+
+/// Where along a lone edge its implied centre is checked (m ahead of the robot).
+const AHEAD: f32 = 2.0;
 
 /// Ground distance beyond which image points are too foreshortened to trust (m).
 pub const MAX_RANGE: f32 = 8.0;
@@ -138,6 +149,22 @@ pub fn ground_line_flagged(
     })
 }
 
+/// Half the corridor's width (m) between a frame's left and right edges on the ground, measured
+/// across the corridor midway along the stretch where both lines have points; None without
+/// such a stretch or when the left edge is not left of the right one there.
+pub fn half_width(left: &GroundLine, right: &GroundLine) -> Option<f32> {
+    let lo = left.range.0.max(right.range.0);
+    let hi = left.range.1.min(right.range.1);
+    if hi <= lo {
+        return None;
+    }
+    let x = 0.5 * (lo + hi);
+    let slope = 0.5 * (left.slope + right.slope);
+    let gap = (left.y0 - right.y0) + (left.slope - right.slope) * x;
+    let half = 0.5 * gap / (1.0 + slope * slope).sqrt();
+    (half.is_finite() && half > 0.0).then_some(half)
+}
+
 /// Tuning of the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlParams {
@@ -176,6 +203,11 @@ pub struct ControlParams {
     /// Innovation gate: a point farther than this (m) plus three of its sigmas from the estimate
     /// is dropped.
     pub gate_offset: f32,
+    /// Innovation gate on direction: a frame whose points turn more than this (rad) against
+    /// the estimate is dropped whole. One frame's heading is off by 1.6–2.8° RMS; at a row's
+    /// end, where the far end opens, confident frames came 8–15° off and their far points,
+    /// whose offset gate is wide, pulled the estimate 10–30 cm off.
+    pub gate_angle: f32,
     /// Distance driven on the stored line after the last good measurement (m).
     pub hold_distance: f32,
     /// Further distance driven slowly before stopping (m).
@@ -192,6 +224,31 @@ pub struct ControlParams {
     pub row_end_run_on: f32,
     /// Deceleration the platform manages when braking (m/s²), to stop at that point.
     pub brake_decel: f32,
+    /// Half the corridor's width between its soil edges on the ground (m), before the detector
+    /// has measured it: the centre's distance from the one edge a frame beside a gap shows.
+    /// Row spacing minus a crown, halved (3 m rows, 0.8–0.9 m crowns: about 0.65 m).
+    pub half_width: f32,
+    /// Gain of the running estimate of `half_width` from frames that show both edges.
+    pub half_width_gain: f32,
+    /// Weight factor of centre points placed from one edge (0 = frames with one edge are not
+    /// used): they carry that edge's crowns and the width estimate's error.
+    pub one_edge_weight: f32,
+    /// Largest angle (rad) between a lone edge and the row estimate (or, before there is one,
+    /// the robot's heading) for the edge to be used. A corridor's edges run along the row; the
+    /// last shrub at a row's end, seen from beside it, makes a lone "edge" 10–40° off.
+    pub one_edge_max_angle: f32,
+    /// Largest distance (m) between the centre a lone edge implies and the estimate's.
+    pub one_edge_max_offset: f32,
+    /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
+    /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
+    /// give no corridor (its far end opens), so there the robot holds its course for
+    /// `end_hold_distance` instead of `hold_distance`, to reach the row-end cue.
+    pub end_share: f32,
+    /// Hold distance while the view is emptying (m), on a straight row; it shrinks to
+    /// `hold_distance` as the estimated curvature reaches `curvature_ref` (a curve's estimate
+    /// from its last, biased frames does not hold for metres: curved seed 5 at 1 m/s drifted
+    /// to 31 cm over its last 2.5 m with it).
+    pub end_hold_distance: f32,
 }
 
 impl Default for ControlParams {
@@ -209,6 +266,7 @@ impl Default for ControlParams {
             clipped_weight: 1.0,
             curvature_prior: 0.03,
             gate_offset: 0.15,
+            gate_angle: 8f32.to_radians(),
             hold_distance: 0.6,
             slow_distance: 0.8,
             slow_factor: 0.4,
@@ -216,13 +274,20 @@ impl Default for ControlParams {
             gate_reset: 4,
             row_end_run_on: 0.7,
             brake_decel: 0.8,
+            half_width: 0.65,
+            half_width_gain: 0.1,
+            one_edge_weight: 0.5,
+            one_edge_max_angle: 5f32.to_radians(),
+            one_edge_max_offset: 0.2,
+            end_share: 0.15,
+            end_hold_distance: 2.5,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 19] = [
+    pub const NAMES: [&'static str; 27] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -235,6 +300,7 @@ impl ControlParams {
         "clipped_weight",
         "curvature_prior",
         "gate_offset",
+        "gate_angle",
         "hold_distance",
         "slow_distance",
         "slow_factor",
@@ -242,6 +308,13 @@ impl ControlParams {
         "gate_reset",
         "row_end_run_on",
         "brake_decel",
+        "half_width",
+        "half_width_gain",
+        "one_edge_weight",
+        "one_edge_max_angle",
+        "one_edge_max_offset",
+        "end_share",
+        "end_hold_distance",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -260,12 +333,20 @@ impl ControlParams {
             "clipped_weight" => &mut self.clipped_weight,
             "curvature_prior" => &mut self.curvature_prior,
             "gate_offset" => &mut self.gate_offset,
+            "gate_angle" => &mut self.gate_angle,
             "hold_distance" => &mut self.hold_distance,
             "slow_distance" => &mut self.slow_distance,
             "slow_factor" => &mut self.slow_factor,
             "max_yaw_rate" => &mut self.max_yaw_rate,
             "row_end_run_on" => &mut self.row_end_run_on,
             "brake_decel" => &mut self.brake_decel,
+            "half_width" => &mut self.half_width,
+            "half_width_gain" => &mut self.half_width_gain,
+            "one_edge_weight" => &mut self.one_edge_weight,
+            "one_edge_max_angle" => &mut self.one_edge_max_angle,
+            "one_edge_max_offset" => &mut self.one_edge_max_offset,
+            "end_share" => &mut self.end_share,
+            "end_hold_distance" => &mut self.end_hold_distance,
             "gate_reset" => {
                 check_range("control.gate_reset", value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
@@ -294,17 +375,23 @@ impl ControlParams {
     /// (window, sigma_near, sigma_per_m) for a row of estimated curvature `kappa`: linear from
     /// the straight-row values at 0 to the bending-row ones at `curvature_ref`.
     pub fn at_curvature(&self, kappa: f32) -> (f32, f32, f32) {
-        let t = if kappa.is_finite() {
-            (kappa.abs() / self.curvature_ref).min(1.0)
-        } else {
-            1.0
-        };
+        let t = self.bend(kappa);
         let mix = |straight: f32, bent: f32| straight + (bent - straight) * t;
         (
             mix(self.straight_window, self.window),
             mix(self.straight_sigma_near, self.sigma_near),
             mix(self.straight_sigma_per_m, self.sigma_per_m),
         )
+    }
+
+    /// How bent a row of estimated curvature `kappa` counts: 0 straight … 1 at and above
+    /// `curvature_ref` (and for a non-finite estimate).
+    pub fn bend(&self, kappa: f32) -> f32 {
+        if kappa.is_finite() {
+            (kappa.abs() / self.curvature_ref).min(1.0)
+        } else {
+            1.0
+        }
     }
 
     /// Rejects nonsense tunings.
@@ -331,12 +418,35 @@ impl ControlParams {
         check_range("control.clipped_weight", self.clipped_weight, 0.0, 1.0)?;
         check_range("control.curvature_prior", self.curvature_prior, 1e-4, 1.0)?;
         check_range("control.gate_offset", self.gate_offset, 0.01, 2.0)?;
+        check_range("control.gate_angle", self.gate_angle, 0.001, 1.5)?;
         check_range("control.hold_distance", self.hold_distance, 0.0, 10.0)?;
         check_range("control.slow_distance", self.slow_distance, 0.0, 10.0)?;
         check_range("control.slow_factor", self.slow_factor, 0.05, 1.0)?;
         check_range("control.max_yaw_rate", self.max_yaw_rate, 0.05, 5.0)?;
         check_range("control.row_end_run_on", self.row_end_run_on, 0.0, 5.0)?;
-        check_range("control.brake_decel", self.brake_decel, 0.05, 10.0)
+        check_range("control.brake_decel", self.brake_decel, 0.05, 10.0)?;
+        check_range("control.half_width", self.half_width, 0.1, 5.0)?;
+        check_range("control.half_width_gain", self.half_width_gain, 0.0, 1.0)?;
+        check_range("control.one_edge_weight", self.one_edge_weight, 0.0, 1.0)?;
+        check_range(
+            "control.one_edge_max_angle",
+            self.one_edge_max_angle,
+            0.0,
+            1.5,
+        )?;
+        check_range(
+            "control.one_edge_max_offset",
+            self.one_edge_max_offset,
+            0.01,
+            2.0,
+        )?;
+        check_range("control.end_share", self.end_share, 0.0, 1.0)?;
+        check_range(
+            "control.end_hold_distance",
+            self.end_hold_distance,
+            0.0,
+            10.0,
+        )
     }
 }
 
@@ -358,6 +468,15 @@ pub struct Odometry {
 pub enum Measurement {
     /// A confident line, as a ground line in the robot's level frame at capture.
     Line(GroundLine),
+    /// Only one edge of the corridor (a gap beside the robot), as a ground line in the robot's
+    /// level frame at capture; `left` says which. The controller places the centre
+    /// [`Controller::half_width`] from it.
+    Edge {
+        /// The edge on the ground.
+        line: GroundLine,
+        /// Whether it is the corridor's left edge.
+        left: bool,
+    },
     /// No usable line this frame.
     NoLine,
     /// The row has ended ahead.
@@ -526,6 +645,12 @@ pub struct Controller {
     dropped: u32,
     /// Odometry distance at which the row-end cue arrived.
     row_end_at: Option<f32>,
+    half_width: f32,
+    /// The last frame's plant share was below `end_share`.
+    emptying: bool,
+    /// (distance, yaw) of the odometry every quarter metre over the last few metres: the
+    /// curvature the robot has been driving, a check on the estimate's own.
+    path: VecDeque<(f32, f32)>,
 }
 
 impl Controller {
@@ -534,7 +659,6 @@ impl Controller {
         params.validate()?;
         check_range("speed", cruise, 0.0, 5.0)?;
         Ok(Controller {
-            params,
             cruise,
             points: Vec::new(),
             fit: None,
@@ -542,12 +666,65 @@ impl Controller {
             gate: Gate::Waiting,
             dropped: 0,
             row_end_at: None,
+            half_width: params.half_width,
+            emptying: false,
+            path: VecDeque::new(),
+            params,
         })
     }
 
     /// The gate state.
     pub fn gate(&self) -> Gate {
         self.gate
+    }
+
+    /// The estimate of half the corridor's width between its edges (m).
+    pub fn half_width(&self) -> f32 {
+        self.half_width
+    }
+
+    /// Whether a lone edge seen at odometry pose `at` can be the corridor's `left` (or right)
+    /// edge: it runs within `one_edge_max_angle` of the row estimate (before there is one, of
+    /// the robot's heading), and the centre it implies lies within `one_edge_max_offset` of the
+    /// estimate's (before there is one, of the robot) 2 m ahead. A gap can show the next row's
+    /// edge, 2–3 m out; the last shrub at a row's end, seen from beside it, a "side" 10–40° off.
+    pub fn edge_is_plausible(&self, line: &GroundLine, left: bool, at: Odometry) -> bool {
+        let p = &self.params;
+        let shift = if left {
+            -self.half_width
+        } else {
+            self.half_width
+        };
+        // The implied centre 2 m ahead, in the capture frame.
+        let centre = (AHEAD, line.y0 + line.slope * AHEAD + shift);
+        let along = at.yaw + line.slope.atan();
+        let (row, off) = match self.fit {
+            Some(f) => {
+                let (x, _) = f.at.local((at.x, at.y));
+                let slope = f.b + 2.0 * f.c * x;
+                (
+                    f.at.yaw + slope.atan(),
+                    f.residual(Frame2::of(at).lift(centre)),
+                )
+            }
+            None => (at.yaw, centre.1),
+        };
+        wrap(along - row).abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset
+    }
+
+    /// Takes the plant share of the latest frame (the net's, whole frame): a view that empties
+    /// means the row's end is near (see [`ControlParams::end_share`]).
+    pub fn observe_plant_share(&mut self, share: f32) {
+        self.emptying = share < self.params.end_share;
+    }
+
+    /// Takes one measurement of half the corridor's width (m), from a frame that showed both
+    /// edges ([`half_width`]). A value far from the estimate (a gap's far edge) is ignored.
+    pub fn observe_half_width(&mut self, half: f32) {
+        let p = &self.params;
+        if half.is_finite() && (half - self.half_width).abs() <= 0.5 * p.half_width {
+            self.half_width += p.half_width_gain * (half - self.half_width);
+        }
     }
 
     /// The estimated (offset, heading) of the robot at `now` relative to the row centre.
@@ -579,8 +756,22 @@ impl Controller {
                 return true;
             }
             Measurement::NoLine => return true,
-            Measurement::Line(g) => g,
+            Measurement::Line(g) => (g, 0.0, 1.0),
+            Measurement::Edge { line, left } => {
+                if self.params.one_edge_weight <= 0.0 || !self.edge_is_plausible(&line, left, at) {
+                    return true;
+                }
+                let shift = if left {
+                    -self.half_width
+                } else {
+                    self.half_width
+                };
+                (line, shift, self.params.one_edge_weight)
+            }
         };
+        let (g, shift, weight) = g;
+        let norm = (1.0 + g.slope * g.slope).sqrt();
+        let across = (-g.slope / norm, 1.0 / norm);
         if self.gate == Gate::RowEnd {
             return true;
         }
@@ -596,9 +787,10 @@ impl Controller {
             if clip && p.clipped_weight <= 0.0 {
                 continue;
             }
-            let sigma = (sigma_near + sigma_per_m * x.abs())
-                / if clip { p.clipped_weight.sqrt() } else { 1.0 };
-            let (ox, oy) = capture.lift((x, y));
+            let factor = weight * if clip { p.clipped_weight } else { 1.0 };
+            let sigma = (sigma_near + sigma_per_m * x.abs()) / factor.sqrt();
+            // An edge's point moved across the edge by the half width.
+            let (ox, oy) = capture.lift((x + across.0 * shift, y + across.1 * shift));
             *slot = Some((
                 OdoPoint {
                     x: ox,
@@ -610,6 +802,19 @@ impl Controller {
             ));
         }
         let restart = self.dropped >= p.gate_reset;
+        // The frame's turn against the estimate: the slope of its points' residuals along the
+        // row. The estimate is a curve, so this compares like with like on a bend too.
+        let skew = self.fit.and_then(|f| {
+            let pts: Vec<(f32, f32)> = fresh
+                .iter()
+                .flatten()
+                .map(|(q, _)| (f.at.local((q.x, q.y)).0, f.residual((q.x, q.y))))
+                .collect();
+            let near = pts.iter().min_by(|a, b| a.0.total_cmp(&b.0))?;
+            let far = pts.iter().max_by(|a, b| a.0.total_cmp(&b.0))?;
+            (far.0 - near.0 > 0.5).then(|| ((far.1 - near.1) / (far.0 - near.0)).atan())
+        });
+        let turned = !restart && skew.is_some_and(|a| a.abs() > p.gate_angle);
         let kept: Vec<OdoPoint> = fresh
             .iter()
             .flatten()
@@ -619,6 +824,7 @@ impl Controller {
                         .fit
                         .is_none_or(|f| f.residual((q.x, q.y)).abs() <= p.gate_offset + 3.0 * sigma)
             })
+            .filter(|_| !turned)
             .map(|(q, _)| *q)
             .collect();
         if kept.is_empty() {
@@ -642,20 +848,57 @@ impl Controller {
         true
     }
 
+    /// |curvature| (1/m) of the path driven over the last [`PATH_SPAN`] metres (0 before
+    /// there are 2 m of it).
+    fn path_curvature(&self) -> f32 {
+        match (self.path.front(), self.path.back()) {
+            (Some(&(d0, y0)), Some(&(d1, y1))) if d1 - d0 >= 2.0 => {
+                (wrap(y1 - y0) / (d1 - d0)).abs()
+            }
+            _ => 0.0,
+        }
+    }
+
     /// The drive command at odometry pose `now`; updates the gate by the distance driven.
     pub fn command(&mut self, now: Odometry) -> Command {
         let p = &self.params;
         let since = now.distance - self.last_good;
+        if self
+            .path
+            .back()
+            .is_none_or(|&(d, _)| now.distance - d >= PATH_STEP)
+        {
+            self.path.push_back((now.distance, now.yaw));
+            while self
+                .path
+                .front()
+                .is_some_and(|&(d, _)| now.distance - d > PATH_SPAN)
+            {
+                self.path.pop_front();
+            }
+        }
+        let hold = if self.emptying {
+            // On a bend by the estimate or by the path driven, hold only the usual distance.
+            let kappa = self
+                .fit
+                .map_or(0.0, |f| 2.0 * f.c)
+                .abs()
+                .max(self.path_curvature());
+            let straight = 1.0 - p.bend(kappa);
+            p.hold_distance + (p.end_hold_distance - p.hold_distance).max(0.0) * straight
+        } else {
+            p.hold_distance
+        };
         self.gate = match self.gate {
             Gate::RowEnd | Gate::Waiting => self.gate,
-            _ if since <= p.hold_distance.max(0.15) => {
+            _ if since <= hold.max(0.15) => {
                 if since <= 0.15 {
                     Gate::Tracking
                 } else {
                     Gate::Holding
                 }
             }
-            _ if since <= p.hold_distance + p.slow_distance => Gate::Slowing,
+            _ if since <= hold + p.slow_distance => Gate::Slowing,
             _ => Gate::Stopped,
         };
         let speed = match self.gate {
@@ -779,7 +1022,7 @@ mod tests {
                 "gate_reset" => d.gate_reset as f32,
                 _ => {
                     let mut probe = d.clone();
-                    probe.set(n, 0.5).unwrap();
+                    probe.set(n, 0.45).unwrap();
                     assert_ne!(probe, d, "{n} did not change anything");
                     continue;
                 }
@@ -1027,6 +1270,158 @@ mod tests {
             0.0,
             "a repeated cue does not move the stop"
         );
+    }
+
+    /// `g` moved sideways by `dy` (m).
+    fn shifted_by(g: GroundLine, dy: f32) -> GroundLine {
+        let mut pts = g.pts;
+        for p in &mut pts {
+            p.1 += dy;
+        }
+        GroundLine {
+            y0: g.y0 + dy,
+            pts,
+            ..g
+        }
+    }
+
+    #[test]
+    fn half_width_is_measured_across_the_corridor() {
+        let centre = seen(Odometry::default(), &|x| 0.2 + 0.1 * x, [0.0, 0.0]);
+        // Edges 0.5 m either side of the centre, measured across it (not along y).
+        let across = 0.5 * (1.0f32 + 0.01).sqrt();
+        let (left, right) = (shifted_by(centre, across), shifted_by(centre, -across));
+        let half = half_width(&left, &right).unwrap();
+        assert!((half - 0.5).abs() < 1e-4, "{half}");
+        assert_eq!(
+            half_width(&right, &left),
+            None,
+            "left of right is not a corridor"
+        );
+        let far = GroundLine {
+            range: (7.0, 8.0),
+            ..left
+        };
+        assert_eq!(half_width(&far, &right), None, "no common stretch");
+    }
+
+    #[test]
+    fn one_edge_places_the_centre_half_a_width_in() {
+        let o = Odometry::default();
+        // Learn the width quickly from frames with both edges, 0.55 m from the centre.
+        let mut p = ControlParams {
+            half_width_gain: 0.5,
+            ..ControlParams::default()
+        };
+        let mut c = Controller::new(p.clone(), 1.0).unwrap();
+        assert_eq!(c.half_width(), p.half_width, "the prior before any frame");
+        for _ in 0..20 {
+            c.observe_half_width(0.55);
+        }
+        assert!((c.half_width() - 0.55).abs() < 1e-3);
+        c.observe_half_width(2.0);
+        assert!(
+            (c.half_width() - 0.55).abs() < 1e-3,
+            "a gap's far edge is ignored"
+        );
+        // Only the left edge, 0.55 m left of a centre 4 cm right of the robot.
+        let centre = shifted_by(straight_ahead(), -0.04);
+        let left_edge = shifted_by(centre, 0.55);
+        assert!(c.observe(
+            Measurement::Edge {
+                line: left_edge,
+                left: true
+            },
+            o,
+            o
+        ));
+        let (e, h) = c.errors(o).unwrap();
+        assert!((e - 0.04).abs() < 1e-3 && h.abs() < 1e-3, "{e} {h}");
+        assert_eq!(c.gate(), Gate::Tracking);
+        // The right edge alone says the same.
+        let mut c = Controller::new(p.clone(), 1.0).unwrap();
+        c.observe_half_width(0.55);
+        let right_edge = shifted_by(centre, -c.half_width());
+        c.observe(
+            Measurement::Edge {
+                line: right_edge,
+                left: false,
+            },
+            o,
+            o,
+        );
+        assert!((c.errors(o).unwrap().0 - 0.04).abs() < 1e-3);
+        // A lone edge at 20° to the row (the last shrub's side at a row's end) is not used,
+        // with or without a row estimate.
+        let skew = GroundLine {
+            slope: 20f32.to_radians().tan(),
+            ..right_edge
+        };
+        let before = c.errors(o);
+        c.observe(
+            Measurement::Edge {
+                line: skew,
+                left: false,
+            },
+            o,
+            o,
+        );
+        assert_eq!(c.errors(o), before);
+        let mut fresh = Controller::new(p.clone(), 1.0).unwrap();
+        fresh.observe(
+            Measurement::Edge {
+                line: skew,
+                left: false,
+            },
+            o,
+            o,
+        );
+        assert_eq!(fresh.gate(), Gate::Waiting);
+        // Through a gap, the next row's edge 2.3 m out is no corridor edge; the near one is.
+        let next_row = shifted_by(centre, -2.3);
+        assert!(!c.edge_is_plausible(&next_row, false, o));
+        assert!(!fresh.edge_is_plausible(&next_row, false, o));
+        assert!(c.edge_is_plausible(&left_edge, true, o));
+        assert!(fresh.edge_is_plausible(&left_edge, true, o));
+        assert!(
+            !fresh.edge_is_plausible(&left_edge, false, o),
+            "the wrong side"
+        );
+        // Switched off, a frame with one edge is no measurement.
+        p.one_edge_weight = 0.0;
+        let mut c = Controller::new(p, 1.0).unwrap();
+        c.observe(
+            Measurement::Edge {
+                line: left_edge,
+                left: true,
+            },
+            o,
+            o,
+        );
+        assert_eq!(c.errors(o), None);
+        assert_eq!(c.gate(), Gate::Waiting);
+    }
+
+    #[test]
+    fn an_emptying_view_holds_course_longer() {
+        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        let o = |d: f32| Odometry {
+            x: d,
+            y: 0.0,
+            yaw: 0.0,
+            distance: d,
+        };
+        c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
+        c.observe_plant_share(0.3);
+        c.command(o(1.0));
+        assert_eq!(c.gate(), Gate::Slowing, "mid-row: the usual 0.6 m hold");
+        // The last plants leave the view: hold for 2.5 m, then slow for 0.8 m, then stop.
+        c.observe_plant_share(0.1);
+        assert_eq!(c.command(o(2.4)).speed, 1.0);
+        assert_eq!(c.gate(), Gate::Holding);
+        assert!((c.command(o(3.0)).speed - 0.4).abs() < 1e-6);
+        assert_eq!(c.command(o(3.4)).speed, 0.0);
+        assert_eq!(c.gate(), Gate::Stopped);
     }
 
     #[test]
