@@ -411,29 +411,17 @@ pub fn run(
             }
             // One side only; or a far end too wide for a corridor (a gap showing the next row)
             // where exactly one side is where the corridor's edge should be.
-            let one_edge = match (det.no_line, sides) {
-                (Some(NoLine::OneEdge), [Some(line), None]) => {
-                    Some(Measurement::Edge { line, left: true })
-                }
-                (Some(NoLine::OneEdge), [None, Some(line)]) => {
-                    Some(Measurement::Edge { line, left: false })
-                }
-                (Some(NoLine::Implausible), [Some(l), Some(r)]) => {
-                    match (
-                        controller.edge_is_plausible(&l, true, odo),
-                        controller.edge_is_plausible(&r, false, odo),
-                    ) {
-                        (true, false) => Some(Measurement::Edge {
-                            line: l,
-                            left: true,
-                        }),
-                        (false, true) => Some(Measurement::Edge {
-                            line: r,
-                            left: false,
-                        }),
-                        _ => None,
-                    }
-                }
+            let lone = match (det.no_line, sides) {
+                (Some(NoLine::OneEdge), s) => s,
+                (Some(NoLine::Implausible), [Some(l), Some(r)]) => [
+                    controller.edge_is_plausible(&l, true, odo).then_some(l),
+                    controller.edge_is_plausible(&r, false, odo).then_some(r),
+                ],
+                _ => [None, None],
+            };
+            let one_edge = match lone {
+                [Some(line), None] => Some(Measurement::Edge { line, left: true }),
+                [None, Some(line)] => Some(Measurement::Edge { line, left: false }),
                 _ => None,
             };
             controller.observe_plant_share(share);

@@ -690,13 +690,8 @@ impl Controller {
     /// edge, 2–3 m out; the last shrub at a row's end, seen from beside it, a "side" 10–40° off.
     pub fn edge_is_plausible(&self, line: &GroundLine, left: bool, at: Odometry) -> bool {
         let p = &self.params;
-        let shift = if left {
-            -self.half_width
-        } else {
-            self.half_width
-        };
         // The implied centre 2 m ahead, in the capture frame.
-        let centre = (AHEAD, line.y0 + line.slope * AHEAD + shift);
+        let centre = (AHEAD, line.y0 + line.slope * AHEAD + self.edge_shift(left));
         let along = at.yaw + line.slope.atan();
         let (row, off) = match self.fit {
             Some(f) => {
@@ -710,6 +705,15 @@ impl Controller {
             None => (at.yaw, centre.1),
         };
         wrap(along - row).abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset
+    }
+
+    /// How far across the corridor (m, + = left) its centre lies from its `left` (or right) edge.
+    fn edge_shift(&self, left: bool) -> f32 {
+        if left {
+            -self.half_width
+        } else {
+            self.half_width
+        }
     }
 
     /// Takes the plant share of the latest frame (the net's, whole frame): a view that empties
@@ -747,7 +751,7 @@ impl Controller {
     /// innovation gate); when a whole frame is dropped `gate_reset` times running, the estimate
     /// restarts from the new points. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
-        let g = match m {
+        let (g, shift, weight) = match m {
             Measurement::RowEnd => {
                 if self.gate != Gate::RowEnd {
                     self.row_end_at = Some(at.distance);
@@ -761,15 +765,9 @@ impl Controller {
                 if self.params.one_edge_weight <= 0.0 || !self.edge_is_plausible(&line, left, at) {
                     return true;
                 }
-                let shift = if left {
-                    -self.half_width
-                } else {
-                    self.half_width
-                };
-                (line, shift, self.params.one_edge_weight)
+                (line, self.edge_shift(left), self.params.one_edge_weight)
             }
         };
-        let (g, shift, weight) = g;
         let norm = (1.0 + g.slope * g.slope).sqrt();
         let across = (-g.slope / norm, 1.0 / norm);
         if self.gate == Gate::RowEnd {
