@@ -45,6 +45,6 @@ viz=(--profile viz --locked -p goji-viz -p goji-sim --features goji-sim/rerun)
 )
 
 step "fuzz smoke: every cargo-fuzz target briefly (issue 8; long runs: fuzz/README.md)"
-FUZZ_SECONDS="${FUZZ_SECONDS:-15}" scripts/fuzz-smoke.sh
+scripts/fuzz-smoke.sh
 
 step "all checks passed"
