@@ -17,6 +17,7 @@
 use std::collections::VecDeque;
 
 use crate::camera::Camera;
+use crate::chord::{ChordBias, Side};
 use crate::error::{SimError, check_range};
 use crate::robot::Command;
 use goji_core::line::NavLine;
@@ -249,6 +250,9 @@ pub struct ControlParams {
     /// from its last, biased frames does not hold for metres: curved seed 5 at 1 m/s drifted
     /// to 31 cm over its last 2.5 m with it).
     pub end_hold_distance: f32,
+    /// Share of the modelled chord bias (see [`crate::chord`]) subtracted from each frame's
+    /// ground points, at the curvature of the path driven (0 = none, 1 = all of it).
+    pub chord_correction: f32,
 }
 
 impl Default for ControlParams {
@@ -281,13 +285,14 @@ impl Default for ControlParams {
             one_edge_max_offset: 0.2,
             end_share: 0.15,
             end_hold_distance: 2.5,
+            chord_correction: 1.0,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 27] = [
+    pub const NAMES: [&'static str; 28] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -315,6 +320,7 @@ impl ControlParams {
         "one_edge_max_offset",
         "end_share",
         "end_hold_distance",
+        "chord_correction",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -347,6 +353,7 @@ impl ControlParams {
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
             "end_share" => &mut self.end_share,
             "end_hold_distance" => &mut self.end_hold_distance,
+            "chord_correction" => &mut self.chord_correction,
             "gate_reset" => {
                 check_range("control.gate_reset", value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
@@ -446,7 +453,8 @@ impl ControlParams {
             self.end_hold_distance,
             0.0,
             10.0,
-        )
+        )?;
+        check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)
     }
 }
 
@@ -651,6 +659,8 @@ pub struct Controller {
     /// (distance, yaw) of the odometry every quarter metre over the last few metres: the
     /// curvature the robot has been driving, a check on the estimate's own.
     path: VecDeque<(f32, f32)>,
+    /// The detector's chord bias on a bending row, for this camera (empty: no correction).
+    chord: ChordBias,
 }
 
 impl Controller {
@@ -669,8 +679,15 @@ impl Controller {
             half_width: params.half_width,
             emptying: false,
             path: VecDeque::new(),
+            chord: ChordBias::default(),
             params,
         })
+    }
+
+    /// Sets the chord-bias model of the camera the measurements come from
+    /// ([`ChordBias::of`]); without one, points are used as measured.
+    pub fn set_chord_bias(&mut self, chord: ChordBias) {
+        self.chord = chord;
     }
 
     /// The gate state.
@@ -751,7 +768,7 @@ impl Controller {
     /// innovation gate); when a whole frame is dropped `gate_reset` times running, the estimate
     /// restarts from the new points. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
-        let (g, shift, weight) = match m {
+        let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
                 if self.gate != Gate::RowEnd {
                     self.row_end_at = Some(at.distance);
@@ -760,12 +777,18 @@ impl Controller {
                 return true;
             }
             Measurement::NoLine => return true,
-            Measurement::Line(g) => (g, 0.0, 1.0),
+            Measurement::Line(g) => (g, 0.0, 1.0, Side::Centre),
             Measurement::Edge { line, left } => {
                 if self.params.one_edge_weight <= 0.0 || !self.edge_is_plausible(&line, left, at) {
                     return true;
                 }
-                (line, self.edge_shift(left), self.params.one_edge_weight)
+                let side = if left { Side::Left } else { Side::Right };
+                (
+                    line,
+                    self.edge_shift(left),
+                    self.params.one_edge_weight,
+                    side,
+                )
             }
         };
         let norm = (1.0 + g.slope * g.slope).sqrt();
@@ -774,7 +797,15 @@ impl Controller {
             return true;
         }
         let p = &self.params;
-        let (window, sigma_near, sigma_per_m) = p.at_curvature(self.fit.map_or(0.0, |f| 2.0 * f.c));
+        let kappa = self.fit.map_or(0.0, |f| 2.0 * f.c);
+        let (window, sigma_near, sigma_per_m) = p.at_curvature(kappa);
+        // The chord bias at the curvature the robot has been driving, not the estimate's: the
+        // correction moves the far points along the bend, so at the estimate's own curvature it
+        // feeds back into the next estimate (curved seeds 1–5 at 1 m/s: heading RMS up to 2.7°,
+        // one stop). Scaled by how bent the estimate says the row is, because on a straight row
+        // the path's curvature is the robot's own weave (a few cm over 7–8 m is 0.01 1/m), which
+        // the correction would amplify (straight seeds 1–3: 1.8–2.1 cm mean became 1.7–2.6).
+        let chord_kappa = self.path_turn() * p.bend(kappa);
         let capture = Frame2::of(at);
         let mut fresh = [None; 4];
         for ((slot, &(x, y)), &clip) in fresh
@@ -787,7 +818,8 @@ impl Controller {
             }
             let factor = weight * if clip { p.clipped_weight } else { 1.0 };
             let sigma = (sigma_near + sigma_per_m * x.abs()) / factor.sqrt();
-            // An edge's point moved across the edge by the half width.
+            // Off the chord onto the bend, then an edge's point across the edge by the half width.
+            let y = y - p.chord_correction * self.chord.at(side, x, chord_kappa);
             let (ox, oy) = capture.lift((x + across.0 * shift, y + across.1 * shift));
             *slot = Some((
                 OdoPoint {
@@ -849,10 +881,14 @@ impl Controller {
     /// |curvature| (1/m) of the path driven over the last [`PATH_SPAN`] metres (0 before
     /// there are 2 m of it).
     fn path_curvature(&self) -> f32 {
+        self.path_turn().abs()
+    }
+
+    /// Signed curvature (1/m, + = turning left) of the path driven over the last
+    /// [`PATH_SPAN`] metres (0 before there are 2 m of it).
+    fn path_turn(&self) -> f32 {
         match (self.path.front(), self.path.back()) {
-            (Some(&(d0, y0)), Some(&(d1, y1))) if d1 - d0 >= 2.0 => {
-                (wrap(y1 - y0) / (d1 - d0)).abs()
-            }
+            (Some(&(d0, y0)), Some(&(d1, y1))) if d1 - d0 >= 2.0 => wrap(y1 - y0) / (d1 - d0),
             _ => 0.0,
         }
     }
@@ -1108,7 +1144,19 @@ mod tests {
         row: &dyn Fn(f32) -> f32,
         noise: f32,
     ) -> (f32, f32, f32) {
-        let mut c = Controller::new(ControlParams::default(), speed).unwrap();
+        let c = Controller::new(ControlParams::default(), speed).unwrap();
+        drive_biased(c, e0, psi0, row, noise, &|_| 0.0)
+    }
+
+    /// [`drive`] with controller `c`, each measured point moved by `bias(range)` m.
+    fn drive_biased(
+        mut c: Controller,
+        e0: f32,
+        psi0: f32,
+        row: &dyn Fn(f32) -> f32,
+        noise: f32,
+        bias: &dyn Fn(f32) -> f32,
+    ) -> (f32, f32, f32) {
         let mut o = Odometry {
             x: 0.0,
             y: row(0.0) + e0,
@@ -1125,7 +1173,10 @@ mod tests {
                 if let Some((g, at)) = pending.take() {
                     c.observe(Measurement::Line(g), at, o);
                 }
-                let g = seen(o, row, [rng.next() * noise, rng.next() * noise]);
+                let mut g = seen(o, row, [rng.next() * noise, rng.next() * noise]);
+                for p in &mut g.pts {
+                    p.1 += bias(p.0);
+                }
                 pending = Some((g, o));
                 if k == 0 {
                     c.observe(Measurement::Line(g), o, o);
@@ -1177,6 +1228,34 @@ mod tests {
                 assert!(worst < 0.02, "{r} {speed}: worst {worst}");
             }
         }
+    }
+
+    /// Every frame's points biased as a straight fit of a 50 m arc would be (outside the bend far
+    /// out): the controller that knows the bias drives nearer the row than one that does not.
+    #[test]
+    fn a_known_chord_bias_is_taken_off_on_a_bend() {
+        let r = 50.0f32;
+        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let table = [(1.0, -0.3), (1.9, 0.6), (4.0, -2.0), (6.5, -9.0)];
+        let chord = ChordBias::uniform(table);
+        let bias = move |x: f32| chord.at(Side::Centre, x, 1.0 / r);
+        let run = |correction: f32| {
+            let p = ControlParams {
+                chord_correction: correction,
+                ..ControlParams::default()
+            };
+            let mut c = Controller::new(p, 1.0).unwrap();
+            c.set_chord_bias(chord);
+            drive_biased(c, 0.0, 0.0, &row, 0.0, &bias)
+        };
+        let (plain, _, _) = run(0.0);
+        let (corrected, worst, _) = run(1.0);
+        assert!(plain > 0.01, "the bias should matter: {plain} m");
+        assert!(
+            corrected < 0.5 * plain,
+            "{corrected} m corrected vs {plain} m"
+        );
+        assert!(worst < 0.03, "worst {worst} m");
     }
 
     #[test]

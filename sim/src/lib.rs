@@ -21,6 +21,7 @@ pub mod truth;
 pub mod world;
 
 // Closed loop.
+pub mod chord;
 pub mod closed_loop;
 pub mod control;
 pub mod faults;

@@ -1,0 +1,214 @@
+//! The detector's straight lines on a bending row, and how far off they sit.
+//!
+//! The detector fits each corridor edge with a straight image line (least squares over the image
+//! rows where the edge is inside the frame). A bending row's edges are curves, so each line is a
+//! chord: at the ranges the controller reads it, it lies on the inside of the bend by up to
+//! (span)²·κ/8 — about 3 cm for a 4 m span at 60 m radius, every frame the same way. Averaging
+//! frames does not remove a bias that every frame shares; the controller subtracts it instead.
+//!
+//! [`ChordBias::of`] models that fit once for a camera: it images a centred row of curvature
+//! [`MODEL_CURVATURE`], fits the lines as the detector does, and records where their ground points
+//! land against the true curve, per unit curvature. The bias is linear in the curvature for the
+//! gentle bends of a garden (checked in the tests), so one table serves every curvature.
+
+use crate::camera::{Camera, Vec3};
+
+/// Curvature (1/m) the table is modelled at: mid-range of the bends a garden has (40–80 m radii).
+pub const MODEL_CURVATURE: f32 = 0.01;
+
+/// Ranges (m) outside which ground points are not tabulated (as in the controller).
+const RANGE: (f32, f32) = (0.2, crate::control::MAX_RANGE);
+
+/// Which line a ground point came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// The corridor's centre (the mean of its two edges).
+    Centre,
+    /// The left edge alone.
+    Left,
+    /// The right edge alone.
+    Right,
+}
+
+/// Lateral bias of the detector's lines against a bending row, per unit curvature: for each line,
+/// (range m, bias m·m) at the vertex rows that land on the ground, nearest first. Empty (no
+/// correction) when the camera sees too little of the modelled row.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ChordBias {
+    table: [[(f32, f32); 4]; 3],
+    len: [usize; 3],
+}
+
+impl ChordBias {
+    /// Models the detector's straight fits for `camera` (in the robot's level frame, image of the
+    /// detector's size) on a row whose edges lie `half_width` either side of a centre through the
+    /// body origin, bending at [`MODEL_CURVATURE`].
+    pub fn of(camera: &Camera, half_width: f32) -> ChordBias {
+        Self::model(camera, half_width, MODEL_CURVATURE)
+    }
+
+    /// [`ChordBias::of`] modelled at curvature `k` (1/m, not 0).
+    fn model(camera: &Camera, half_width: f32, k: f32) -> ChordBias {
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        let curve = |x: f32| 0.5 * k * x * x;
+        // Each side's edge in the image: rows where it is on the ground and inside the frame.
+        let fit_side = |offset: f32| -> Option<(f32, f32)> {
+            let mut sums = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for row in 0..h {
+                let v = row as f32 + 0.5;
+                let Some(g) = camera.ground_point(w as f32 * 0.5, v, 0.0) else {
+                    continue;
+                };
+                if g.x < RANGE.0 {
+                    continue;
+                }
+                let Some((u, _)) = camera.project(Vec3::new(g.x, offset + curve(g.x), 0.0)) else {
+                    continue;
+                };
+                if !(0.0..w as f32).contains(&u) {
+                    continue;
+                }
+                let (v, u) = (f64::from(v), f64::from(u));
+                sums = (
+                    sums.0 + 1.0,
+                    sums.1 + v,
+                    sums.2 + u,
+                    sums.3 + v * v,
+                    sums.4 + v * u,
+                );
+            }
+            let (n, sv, su, svv, svu) = sums;
+            let den = n * svv - sv * sv;
+            (n >= 2.0 && den > 1e-9).then(|| {
+                let a = (n * svu - sv * su) / den;
+                (a as f32, ((su - a * sv) / n) as f32)
+            })
+        };
+        let (left, right) = (fit_side(half_width), fit_side(-half_width));
+        let rows = goji_core::line::NavLine::vertex_rows(h);
+        let mut out = ChordBias::default();
+        let lines = [
+            left.zip(right)
+                .map(|(l, r)| (0.5 * (l.0 + r.0), 0.5 * (l.1 + r.1), 0.0)),
+            left.map(|l| (l.0, l.1, half_width)),
+            right.map(|r| (r.0, r.1, -half_width)),
+        ];
+        for ((table, len), line) in out.table.iter_mut().zip(&mut out.len).zip(lines) {
+            let Some((a, b, offset)) = line else { continue };
+            // Far rows first in the image; nearest first in the table.
+            for &row in rows.iter().rev() {
+                let v = f32::from(row) + 0.5;
+                let Some(g) = camera.ground_point(a * v + b, v, 0.0) else {
+                    continue;
+                };
+                if !(RANGE.0..RANGE.1).contains(&g.x) {
+                    continue;
+                }
+                if let Some(slot) = table.get_mut(*len) {
+                    *slot = (g.x, (g.y - offset - curve(g.x)) / k);
+                    *len += 1;
+                }
+            }
+            if *len < 2 {
+                *len = 0;
+            }
+        }
+        out
+    }
+
+    /// A table given directly: (range, bias per unit curvature) pairs, nearest first, for all
+    /// three lines (tests of what uses the table).
+    #[cfg(test)]
+    pub(crate) fn uniform(table: [(f32, f32); 4]) -> ChordBias {
+        ChordBias {
+            table: [table; 3],
+            len: [4; 3],
+        }
+    }
+
+    /// Lateral bias (m, + = left) of `side`'s ground point at range `x` on a row of curvature
+    /// `kappa`: linear between the tabulated ranges, held beyond them; 0 without a table.
+    pub fn at(&self, side: Side, x: f32, kappa: f32) -> f32 {
+        let i = match side {
+            Side::Centre => 0,
+            Side::Left => 1,
+            Side::Right => 2,
+        };
+        let (Some(table), Some(&len)) = (self.table.get(i), self.len.get(i)) else {
+            return 0.0;
+        };
+        let Some(t) = table.get(..len).filter(|t| !t.is_empty()) else {
+            return 0.0;
+        };
+        let per_unit = match t.windows(2).find(|p| x <= p[1].0) {
+            _ if x <= t[0].0 => t[0].1,
+            Some(p) => {
+                let s = ((x - p[0].0) / (p[1].0 - p[0].0).max(1e-6)).clamp(0.0, 1.0);
+                p[0].1 + s * (p[1].1 - p[0].1)
+            }
+            None => t[len - 1].1,
+        };
+        kappa * per_unit
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{RobotParams, camera_pose};
+
+    /// The simulated robot's camera, level.
+    fn camera() -> Camera {
+        let p = RobotParams::default();
+        let pose = camera_pose(
+            Vec3::ZERO,
+            rapier3d::math::Rotation::IDENTITY,
+            p.camera_mount,
+            p.camera_pitch,
+        );
+        Camera::new(p.intrinsics, pose).unwrap()
+    }
+
+    /// A chord's middle lies inside the bend, by less than its sag, and its bias flips and
+    /// scales with the curvature.
+    #[test]
+    fn chords_sit_inside_the_bend_at_mid_range() {
+        let bias = ChordBias::of(&camera(), 0.65);
+        for side in [Side::Centre, Side::Left, Side::Right] {
+            let at = |x| bias.at(side, x, 0.01);
+            // A left bend (κ > 0): mid-range points of a chord lie left of the curve (inside),
+            // by at most span²·κ/8 for a span within 0.2..8 m.
+            let mid = at(2.0);
+            assert!(mid > 0.0, "{side:?}: chord at 2 m is {mid} m off");
+            assert!(mid < 7.8f32.powi(2) * 0.01 / 8.0, "{side:?}: {mid} m");
+            // The bias changes sign with the bend and scales with it.
+            assert!((bias.at(side, 2.0, -0.02) + 2.0 * mid).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_bias_is_linear_in_curvature() {
+        let cam = camera();
+        let unit = ChordBias::of(&cam, 0.65);
+        // Modelled at a 40 m radius instead of 100 m, per unit of curvature.
+        let sharp = ChordBias::model(&cam, 0.65, 0.025);
+        for side in [Side::Centre, Side::Left, Side::Right] {
+            for x in [0.8, 1.5, 2.5, 4.0] {
+                let (a, b) = (unit.at(side, x, 1.0), sharp.at(side, x, 1.0));
+                assert!(
+                    (a - b).abs() < 0.15 * a.abs() + 0.05,
+                    "{side:?} at {x} m: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_camera_that_sees_no_ground_gives_no_correction() {
+        let mut cam = camera();
+        cam.pose.pitch = -30f32.to_radians();
+        let bias = ChordBias::of(&cam, 0.65);
+        assert_eq!(bias, ChordBias::default());
+        assert_eq!(bias.at(Side::Centre, 2.0, 0.02), 0.0);
+    }
+}
