@@ -218,8 +218,12 @@ pub struct ControlParams {
     /// Yaw-rate limit of the command (rad/s).
     pub max_yaw_rate: f32,
     /// Consecutive wholly dropped measurements after which the estimate restarts from the new
-    /// points (the line really moved).
+    /// points (the line really moved), once they also span `gate_reset_distance`.
     pub gate_reset: u32,
+    /// Driving (m) the dropped measurements must span before a restart. By frames alone, a slow
+    /// robot restarted on a few wrong frames: gaps seed 1 at 0.3 m/s took four confident frames
+    /// 11° off beside a gap (0.12 m of driving) as a moved line and stopped 8 m short.
+    pub gate_reset_distance: f32,
     /// Distance from where the row-end cue fires to where the robot should stand (m): the cue
     /// fires when the last plants leave the wide view, about 0.7 m before the row's end.
     pub row_end_run_on: f32,
@@ -276,6 +280,7 @@ impl Default for ControlParams {
             slow_factor: 0.4,
             max_yaw_rate: 0.6,
             gate_reset: 4,
+            gate_reset_distance: 0.35,
             row_end_run_on: 0.7,
             brake_decel: 0.8,
             half_width: 0.65,
@@ -292,7 +297,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 28] = [
+    pub const NAMES: [&'static str; 29] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -311,6 +316,7 @@ impl ControlParams {
         "slow_factor",
         "max_yaw_rate",
         "gate_reset",
+        "gate_reset_distance",
         "row_end_run_on",
         "brake_decel",
         "half_width",
@@ -344,6 +350,7 @@ impl ControlParams {
             "slow_distance" => &mut self.slow_distance,
             "slow_factor" => &mut self.slow_factor,
             "max_yaw_rate" => &mut self.max_yaw_rate,
+            "gate_reset_distance" => &mut self.gate_reset_distance,
             "row_end_run_on" => &mut self.row_end_run_on,
             "brake_decel" => &mut self.brake_decel,
             "half_width" => &mut self.half_width,
@@ -454,7 +461,13 @@ impl ControlParams {
             0.0,
             10.0,
         )?;
-        check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)
+        check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)?;
+        check_range(
+            "control.gate_reset_distance",
+            self.gate_reset_distance,
+            0.0,
+            10.0,
+        )
     }
 }
 
@@ -651,6 +664,8 @@ pub struct Controller {
     last_good: f32,
     gate: Gate,
     dropped: u32,
+    /// Capture distance of the first of the `dropped` measurements.
+    dropped_from: f32,
     /// Odometry distance at which the row-end cue arrived.
     row_end_at: Option<f32>,
     half_width: f32,
@@ -675,6 +690,7 @@ impl Controller {
             last_good: 0.0,
             gate: Gate::Waiting,
             dropped: 0,
+            dropped_from: 0.0,
             row_end_at: None,
             half_width: params.half_width,
             emptying: false,
@@ -765,8 +781,8 @@ impl Controller {
     /// frame, each weighted by its range-dependent noise, and the row is refitted as a gentle
     /// quadratic around `now`: many frames' points average the detector's frame-to-frame jitter
     /// away, which no single frame can. Points far off the current estimate are dropped (the
-    /// innovation gate); when a whole frame is dropped `gate_reset` times running, the estimate
-    /// restarts from the new points. Returns false when the gate dropped the whole frame.
+    /// innovation gate); when a whole frame is dropped `gate_reset` times running over at least
+    /// `gate_reset_distance` of driving, the estimate restarts from the new points. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
         let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
@@ -831,7 +847,8 @@ impl Controller {
                 sigma,
             ));
         }
-        let restart = self.dropped >= p.gate_reset;
+        let restart = self.dropped >= p.gate_reset
+            && at.distance - self.dropped_from >= p.gate_reset_distance;
         // The frame's turn against the estimate: the slope of its points' residuals along the
         // row. The estimate is a curve, so this compares like with like on a bend too.
         let skew = self.fit.and_then(|f| {
@@ -858,6 +875,9 @@ impl Controller {
             .map(|(q, _)| *q)
             .collect();
         if kept.is_empty() {
+            if self.dropped == 0 {
+                self.dropped_from = at.distance;
+            }
             self.dropped += 1;
             return false;
         }
@@ -1519,11 +1539,15 @@ mod tests {
         assert!(c.observe(Measurement::Line(shifted(0.04)), o, o));
         let (e, _) = c.errors(o).unwrap();
         assert!(e < -0.001 && e > -0.04, "{e}");
-        // The line really moved: after gate_reset dropped frames the estimate restarts there.
-        for _ in 0..4 {
+        // Many dropped frames over too little driving (a slow robot beside a gap) are not yet a
+        // moved line.
+        for _ in 0..8 {
             assert!(!c.observe(Measurement::Line(shifted(1.2)), o, o));
         }
-        assert!(c.observe(Measurement::Line(shifted(1.2)), o, o));
+        // The line really moved: after gate_reset dropped frames over gate_reset_distance of
+        // driving the estimate restarts there.
+        let on = Odometry { distance: 0.4, ..o };
+        assert!(c.observe(Measurement::Line(shifted(1.2)), on, on));
         let (e, _) = c.errors(o).unwrap();
         assert!((e + 1.2).abs() < 1e-3, "{e}");
     }
