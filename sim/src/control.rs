@@ -782,7 +782,8 @@ impl Controller {
     /// quadratic around `now`: many frames' points average the detector's frame-to-frame jitter
     /// away, which no single frame can. Points far off the current estimate are dropped (the
     /// innovation gate); when a whole frame is dropped `gate_reset` times running over at least
-    /// `gate_reset_distance` of driving, the estimate restarts from the new points. Returns false when the gate dropped the whole frame.
+    /// `gate_reset_distance` of driving, the estimate restarts from the new points. Returns false
+    /// when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
         let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
