@@ -2,9 +2,10 @@
 //!
 //! The detector fits each corridor edge with a straight image line (least squares over the image
 //! rows where the edge is inside the frame). A bending row's edges are curves, so each line is a
-//! chord: at the ranges the controller reads it, it lies on the inside of the bend by up to
-//! (span)²·κ/8 — about 3 cm for a 4 m span at 60 m radius, every frame the same way. Averaging
-//! frames does not remove a bias that every frame shares; the controller subtracts it instead.
+//! chord: at mid range it lies on the inside of the bend, and at the far vertex row (about 6.6 m
+//! ahead for the simulated camera) well outside it, about 15 cm at 60 m radius, every frame the
+//! same way. Averaging frames does not remove a bias that every frame shares; the controller
+//! subtracts it instead.
 //!
 //! [`ChordBias::of`] models that fit once for a camera: it images a centred row of curvature
 //! [`MODEL_CURVATURE`], fits the lines as the detector does, and records where their ground points

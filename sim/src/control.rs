@@ -899,12 +899,6 @@ impl Controller {
         true
     }
 
-    /// |curvature| (1/m) of the path driven over the last [`PATH_SPAN`] metres (0 before
-    /// there are 2 m of it).
-    fn path_curvature(&self) -> f32 {
-        self.path_turn().abs()
-    }
-
     /// Signed curvature (1/m, + = turning left) of the path driven over the last
     /// [`PATH_SPAN`] metres (0 before there are 2 m of it).
     fn path_turn(&self) -> f32 {
@@ -938,7 +932,7 @@ impl Controller {
                 .fit
                 .map_or(0.0, |f| 2.0 * f.c)
                 .abs()
-                .max(self.path_curvature());
+                .max(self.path_turn().abs());
             let straight = 1.0 - p.bend(kappa);
             p.hold_distance + (p.end_hold_distance - p.hold_distance).max(0.0) * straight
         } else {
