@@ -22,6 +22,8 @@ struct Diag {
     /// The free corridor's centre minus the planting midline (m), every 0.1 m of x from 0.
     free_offset: Vec<f32>,
     frames: bool,
+    /// Frame numbers saved as /tmp/loop-diag-NNNN.png (env `DUMP=first-last`).
+    dump: (u32, u32),
 }
 
 impl LoopObserver for Diag {
@@ -59,7 +61,13 @@ impl LoopObserver for Diag {
         }
     }
 
-    fn on_frame(&mut self, r: &FrameRecord, _frame: &Frame) {
+    fn on_frame(&mut self, r: &FrameRecord, frame: &Frame) {
+        if (self.dump.0..=self.dump.1).contains(&r.index) {
+            let path = std::path::PathBuf::from(format!("/tmp/loop-diag-{:04}.png", r.index));
+            if let Err(e) = frame.save_png(&path) {
+                eprintln!("{}: {e}", path.display());
+            }
+        }
         let Some(s) = self.last else { return };
         if let Some(g) = r.ground_line {
             // Measured offset of the robot from the line (+ = robot left) against the truth.
@@ -168,6 +176,13 @@ fn main() {
     }
     let mut d = Diag {
         frames: std::env::var_os("FRAMES").is_some(),
+        dump: std::env::var("DUMP")
+            .ok()
+            .and_then(|d| {
+                let (a, b) = d.split_once('-')?;
+                Some((a.parse().ok()?, b.parse().ok()?))
+            })
+            .unwrap_or((1, 0)),
         ..Diag::default()
     };
     let s = closed_loop::run(&sc, &closed_loop::default_weights(), &cfg, &mut d).expect("run");

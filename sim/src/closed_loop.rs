@@ -429,6 +429,11 @@ pub fn run(
                 _ => None,
             };
             controller.observe_plant_share(share);
+            // Only where the GA ran: frames without a fit carry a zero octagon.
+            let far_width = (det.generations > 0)
+                .then(|| crate::control::far_width(&det.octagon, &level))
+                .flatten();
+            controller.observe_far_width(far_width);
             warm = det.is_confident().then_some(det.octagon);
             row_end_run = if share < cfg.row_end_share {
                 row_end_run + 1

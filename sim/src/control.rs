@@ -62,6 +62,15 @@ const AHEAD: f32 = 2.0;
 /// Ground distance beyond which image points are too foreshortened to trust (m).
 pub const MAX_RANGE: f32 = 8.0;
 
+/// Width (m, on the ground) of the octagon's top edge AB, the soil across the image's first
+/// row: the far end of the corridor (see [`ControlParams::far_open_factor`]). None where that
+/// row does not meet the ground.
+pub fn far_width(oct: &Octagon, camera: &Camera) -> Option<f32> {
+    let at = |q6: i32| camera.ground_point(q6 as f32 / ONE_PX as f32 + 0.5, 0.5, 0.0);
+    let (a, b) = (at(oct.x[0])?, at(oct.x[1])?);
+    Some((a - b).length())
+}
+
 /// Which of the line's points I, J, K, L carry lateral information: a chord midpoint whose left
 /// or right octagon vertex lies on the image border (the GA clamps parameters there) only says
 /// where the border is, not where the soil ends, and would pull the line toward the image
@@ -257,6 +266,25 @@ pub struct ControlParams {
     /// Share of the modelled chord bias (see [`crate::chord`]) subtracted from each frame's
     /// ground points, at the curvature of the path driven (0 = none, 1 = all of it).
     pub chord_correction: f32,
+    /// Width of the soil across the top of the image (on the ground, in corridor widths) above
+    /// which the row's far end counts as open: the row ends within about 4.5 m, or a gap shows
+    /// the headland or the next row. Mid-row it is 0.7–1.3; it passes 1.5 some 4.4 m before a
+    /// row's end and keeps growing. From there the frames see the last shrubs and the open
+    /// headland, and their lines straighten and turn: on a bend the estimate's curvature fell
+    /// from 0.02 to 0 1/m over the last 4 m, confident frames came 2–10° and 10 cm off, and the
+    /// robot ran 27 cm wide of the curve. While the far end is open the estimate's curvature is
+    /// held (prior `far_open_sigma` around what it was `far_open_lookback` metres before the
+    /// cue), points must lie within `far_open_gate` of it, it does not restart, and it holds
+    /// for `end_hold_distance` without measurements (0 = never).
+    pub far_open_factor: f32,
+    /// Distance (m) before the far-open cue at which the estimate's curvature is taken as the
+    /// row's: the far points of the last few metres before the cue are already past the end.
+    pub far_open_lookback: f32,
+    /// Spread (1/m) of the curvature prior while the far end is open.
+    pub far_open_sigma: f32,
+    /// Innovation gate (m) while the far end is open, without the points' sigmas: the frames
+    /// there see the last shrubs and the headland, confident ones 2–10° and 10 cm off.
+    pub far_open_gate: f32,
 }
 
 impl Default for ControlParams {
@@ -291,13 +319,17 @@ impl Default for ControlParams {
             end_share: 0.15,
             end_hold_distance: 2.5,
             chord_correction: 1.0,
+            far_open_factor: 1.5,
+            far_open_lookback: 2.0,
+            far_open_sigma: 0.002,
+            far_open_gate: 0.05,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 29] = [
+    pub const NAMES: [&'static str; 33] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -327,6 +359,10 @@ impl ControlParams {
         "end_share",
         "end_hold_distance",
         "chord_correction",
+        "far_open_factor",
+        "far_open_lookback",
+        "far_open_sigma",
+        "far_open_gate",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -361,6 +397,10 @@ impl ControlParams {
             "end_share" => &mut self.end_share,
             "end_hold_distance" => &mut self.end_hold_distance,
             "chord_correction" => &mut self.chord_correction,
+            "far_open_factor" => &mut self.far_open_factor,
+            "far_open_lookback" => &mut self.far_open_lookback,
+            "far_open_sigma" => &mut self.far_open_sigma,
+            "far_open_gate" => &mut self.far_open_gate,
             "gate_reset" => {
                 check_range("control.gate_reset", value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
@@ -462,6 +502,15 @@ impl ControlParams {
             10.0,
         )?;
         check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)?;
+        check_range("control.far_open_factor", self.far_open_factor, 0.0, 20.0)?;
+        check_range(
+            "control.far_open_lookback",
+            self.far_open_lookback,
+            0.0,
+            PATH_SPAN,
+        )?;
+        check_range("control.far_open_sigma", self.far_open_sigma, 1e-5, 1.0)?;
+        check_range("control.far_open_gate", self.far_open_gate, 0.0, 1.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -598,9 +647,9 @@ struct OdoPoint {
     seen_at: f32,
 }
 
-/// Weighted least squares for y = a + b·x + c·x² with a zero-mean prior on c (spread
-/// `c_sigma`), in the frame `at`. None without two distinct abscissae.
-fn fit_row(points: &[OdoPoint], at: Frame2, c_sigma: f32) -> Option<RowFit> {
+/// Weighted least squares for y = a + b·x + c·x² with a prior (mean, spread) on c, in the
+/// frame `at`. None without two distinct abscissae.
+fn fit_row(points: &[OdoPoint], at: Frame2, (c_mean, c_sigma): (f32, f32)) -> Option<RowFit> {
     // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
@@ -620,7 +669,9 @@ fn fit_row(points: &[OdoPoint], at: Frame2, c_sigma: f32) -> Option<RowFit> {
     if xs.1 - xs.0 < 0.3 {
         return None;
     }
-    m[2][2] += 1.0 / f64::from(c_sigma * c_sigma);
+    let prior = 1.0 / f64::from(c_sigma * c_sigma);
+    m[2][2] += prior;
+    v[2] += prior * f64::from(c_mean);
     let [a, b, c] = solve3(m, v)?;
     Some(RowFit {
         at,
@@ -671,9 +722,13 @@ pub struct Controller {
     half_width: f32,
     /// The last frame's plant share was below `end_share`.
     emptying: bool,
-    /// (distance, yaw) of the odometry every quarter metre over the last few metres: the
-    /// curvature the robot has been driving, a check on the estimate's own.
-    path: VecDeque<(f32, f32)>,
+    /// (distance, yaw, the estimate's curvature) every quarter metre over the last few metres:
+    /// the curvature the robot has been driving, a check on the estimate's own, and what the
+    /// estimate said before the far end opened.
+    path: VecDeque<(f32, f32, Option<f32>)>,
+    /// The row's curvature (1/m) held while the far end is open (see
+    /// [`ControlParams::far_open_factor`]).
+    frozen_kappa: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
     chord: ChordBias,
 }
@@ -695,6 +750,7 @@ impl Controller {
             half_width: params.half_width,
             emptying: false,
             path: VecDeque::new(),
+            frozen_kappa: None,
             chord: ChordBias::default(),
             params,
         })
@@ -764,6 +820,37 @@ impl Controller {
         }
     }
 
+    /// Takes the soil's width (m, on the ground) across the top of the latest frame, where the
+    /// detector fitted one: a far end much wider than the corridor means the row ends within a
+    /// few metres (see [`ControlParams::far_open_factor`]). On the first such frame the row's
+    /// curvature is frozen at the estimate's from `far_open_lookback` metres before; a frame
+    /// with a corridor-wide far end again releases it.
+    pub fn observe_far_width(&mut self, width: Option<f32>) {
+        let Some(w) = width.filter(|w| w.is_finite()) else {
+            return;
+        };
+        let p = &self.params;
+        let open = p.far_open_factor > 0.0 && w > p.far_open_factor * 2.0 * self.half_width;
+        if !open {
+            self.frozen_kappa = None;
+        } else if self.frozen_kappa.is_none() {
+            let before = self.path.back().map_or(0.0, |b| b.0) - p.far_open_lookback;
+            self.frozen_kappa = self
+                .path
+                .iter()
+                .rev()
+                .find(|e| e.0 <= before)
+                .or(self.path.front())
+                .and_then(|e| e.2)
+                .or(self.curvature());
+        }
+    }
+
+    /// The row curvature held while the far end is open (1/m), if it is.
+    pub fn frozen_curvature(&self) -> Option<f32> {
+        self.frozen_kappa
+    }
+
     /// The estimated (offset, heading) of the robot at `now` relative to the row centre.
     pub fn errors(&self, now: Odometry) -> Option<(f32, f32)> {
         self.fit.map(|f| f.errors(now))
@@ -814,7 +901,9 @@ impl Controller {
             return true;
         }
         let p = &self.params;
-        let kappa = self.fit.map_or(0.0, |f| 2.0 * f.c);
+        let kappa = self
+            .frozen_kappa
+            .unwrap_or_else(|| self.fit.map_or(0.0, |f| 2.0 * f.c));
         let (window, sigma_near, sigma_per_m) = p.at_curvature(kappa);
         // The chord bias at the curvature the robot has been driving, not the estimate's: the
         // correction moves the far points along the bend, so at the estimate's own curvature it
@@ -848,7 +937,9 @@ impl Controller {
                 sigma,
             ));
         }
-        let restart = self.dropped >= p.gate_reset
+        let frozen = self.frozen_kappa.is_some();
+        let restart = !frozen
+            && self.dropped >= p.gate_reset
             && at.distance - self.dropped_from >= p.gate_reset_distance;
         // The frame's turn against the estimate: the slope of its points' residuals along the
         // row. The estimate is a curve, so this compares like with like on a bend too.
@@ -868,9 +959,14 @@ impl Controller {
             .flatten()
             .filter(|(q, sigma)| {
                 restart
-                    || self
-                        .fit
-                        .is_none_or(|f| f.residual((q.x, q.y)).abs() <= p.gate_offset + 3.0 * sigma)
+                    || self.fit.is_none_or(|f| {
+                        let gate = if frozen {
+                            p.far_open_gate
+                        } else {
+                            p.gate_offset + 3.0 * sigma
+                        };
+                        f.residual((q.x, q.y)).abs() <= gate
+                    })
             })
             .filter(|_| !turned)
             .map(|(q, _)| *q)
@@ -889,7 +985,11 @@ impl Controller {
         self.points.extend(kept);
         let horizon = now.distance - window;
         self.points.retain(|q| q.seen_at >= horizon);
-        if let Some(f) = fit_row(&self.points, Frame2::of(now), p.curvature_prior * 0.5) {
+        let prior = match self.frozen_kappa {
+            Some(k) => (0.5 * k, 0.5 * p.far_open_sigma),
+            None => (0.0, 0.5 * p.curvature_prior),
+        };
+        if let Some(f) = fit_row(&self.points, Frame2::of(now), prior) {
             self.fit = Some(f);
         }
         if self.fit.is_some() {
@@ -903,7 +1003,7 @@ impl Controller {
     /// [`PATH_SPAN`] metres (0 before there are 2 m of it).
     fn path_turn(&self) -> f32 {
         match (self.path.front(), self.path.back()) {
-            (Some(&(d0, y0)), Some(&(d1, y1))) if d1 - d0 >= 2.0 => wrap(y1 - y0) / (d1 - d0),
+            (Some(&(d0, y0, _)), Some(&(d1, y1, _))) if d1 - d0 >= 2.0 => wrap(y1 - y0) / (d1 - d0),
             _ => 0.0,
         }
     }
@@ -915,18 +1015,23 @@ impl Controller {
         if self
             .path
             .back()
-            .is_none_or(|&(d, _)| now.distance - d >= PATH_STEP)
+            .is_none_or(|&(d, _, _)| now.distance - d >= PATH_STEP)
         {
-            self.path.push_back((now.distance, now.yaw));
+            let kappa = self.curvature();
+            self.path.push_back((now.distance, now.yaw, kappa));
             while self
                 .path
                 .front()
-                .is_some_and(|&(d, _)| now.distance - d > PATH_SPAN)
+                .is_some_and(|&(d, _, _)| now.distance - d > PATH_SPAN)
             {
                 self.path.pop_front();
             }
         }
-        let hold = if self.emptying {
+        let hold = if self.frozen_kappa.is_some() {
+            // The curvature is held at what it was before the end came into view, so the
+            // estimate holds for metres on a bend too.
+            p.end_hold_distance.max(p.hold_distance)
+        } else if self.emptying {
             // On a bend by the estimate or by the path driven, hold only the usual distance.
             let kappa = self
                 .fit
@@ -1292,12 +1397,15 @@ mod tests {
                 }
             })
             .collect();
-        let f = fit_row(&pts, at, 1.0).unwrap();
+        let f = fit_row(&pts, at, (0.0, 1.0)).unwrap();
         assert!((f.a - 0.1).abs() < 1e-3, "{f:?}");
         assert!((f.b + 0.05).abs() < 1e-3, "{f:?}");
         assert!((f.c - 0.01).abs() < 1e-3, "{f:?}");
+        // A tight prior wins over the points, and pulls c towards its mean, not towards 0.
+        let held = fit_row(&pts, at, (0.02, 1e-5)).unwrap();
+        assert!((held.c - 0.02).abs() < 1e-4, "{held:?}");
         let same_x: Vec<OdoPoint> = pts.iter().map(|p| OdoPoint { x: 3.0, ..*p }).collect();
-        assert!(fit_row(&same_x, Frame2::of(Odometry::default()), 1.0).is_none());
+        assert!(fit_row(&same_x, Frame2::of(Odometry::default()), (0.0, 1.0)).is_none());
     }
 
     #[test]
@@ -1326,6 +1434,124 @@ mod tests {
 
     fn straight_ahead() -> GroundLine {
         seen(Odometry::default(), &|_| 0.0, [0.0, 0.0])
+    }
+
+    /// The far end opens 10 m into a 50 m arc, and from there every frame sees the row as the
+    /// straight tangent at the robot (the last shrubs and the headland). Holding the curvature
+    /// from before the cue keeps the robot on the arc; following those frames does not.
+    #[test]
+    fn an_open_far_end_holds_the_curvature() {
+        let r = 50.0f32;
+        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let slope = move |x: f32| x / (r * r - x * x).max(1e-6).sqrt();
+        let run = |factor: f32| {
+            let p = ControlParams {
+                far_open_factor: factor,
+                ..ControlParams::default()
+            };
+            let mut c = Controller::new(p, 1.0).unwrap();
+            let mut o = Odometry::default();
+            let (dt, mut worst, mut frozen) = (0.01, 0.0f32, None);
+            for k in 0..1400 {
+                let open = o.distance > 10.0;
+                if k % 10 == 0 {
+                    c.observe_far_width(Some(if open { 4.0 } else { 1.2 }));
+                    let x0 = o.x;
+                    let tangent = move |x: f32| row(x0) + slope(x0) * (x - x0);
+                    let g = if open {
+                        seen(o, &tangent, [0.0; 2])
+                    } else {
+                        seen(o, &row, [0.0; 2])
+                    };
+                    c.observe(Measurement::Line(g), o, o);
+                    frozen = frozen.or(c.frozen_curvature());
+                }
+                let cmd = c.command(o);
+                o.yaw += cmd.yaw_rate * dt;
+                o.x += cmd.speed * o.yaw.cos() * dt;
+                o.y += cmd.speed * o.yaw.sin() * dt;
+                o.distance += cmd.speed * dt;
+                if open {
+                    worst = worst.max((o.y - row(o.x)).abs());
+                }
+            }
+            (worst, frozen)
+        };
+        let (followed, none) = run(0.0);
+        let (held, frozen) = run(1.5);
+        assert_eq!(none, None, "factor 0 never freezes");
+        let k = frozen.expect("the cue froze the curvature");
+        assert!(
+            (k - 1.0 / r).abs() < 0.004,
+            "frozen at {k} 1/m, row {}",
+            1.0 / r
+        );
+        assert!(
+            followed > 0.04,
+            "the tangent frames should matter: {followed} m"
+        );
+        assert!(
+            held < 0.5 * followed,
+            "{held} m held vs {followed} m followed"
+        );
+        assert!(held < 0.03, "held {held} m");
+    }
+
+    #[test]
+    fn a_corridor_wide_far_end_releases_the_hold() {
+        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        let o = |d: f32| Odometry {
+            x: d,
+            y: 0.0,
+            yaw: 0.0,
+            distance: d,
+        };
+        c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
+        c.command(o(0.0));
+        c.observe_far_width(Some(1.2));
+        assert_eq!(c.frozen_curvature(), None, "1.2 m is a corridor's far end");
+        c.observe_far_width(Some(2.5));
+        assert!(
+            c.frozen_curvature().is_some(),
+            "2.5 m is past 1.5 corridor widths"
+        );
+        c.observe_far_width(None);
+        c.observe_far_width(Some(f32::NAN));
+        assert!(
+            c.frozen_curvature().is_some(),
+            "no measurement changes nothing"
+        );
+        c.observe_far_width(Some(1.0));
+        assert_eq!(c.frozen_curvature(), None);
+    }
+
+    #[test]
+    fn far_width_grows_with_the_octagons_top_edge() {
+        // The robot's mount: 32° down, so the first image row meets the ground (about 6.6 m).
+        let cam = Camera::new(
+            Intrinsics::default(),
+            CameraPose {
+                position: Vec3::new(0.42, 0.0, 0.6),
+                yaw: 0.0,
+                pitch: 32f32.to_radians(),
+                roll: 0.0,
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            far_width(&Octagon::default(), &level_camera()),
+            None,
+            "row 0 above the ground"
+        );
+        let px = |c: i32| c * ONE_PX;
+        let top = |a: i32, b: i32| Octagon {
+            x: [px(a), px(b), 0, 0, 0, 0, 0, 0],
+        };
+        let narrow = far_width(&top(188, 228), &cam).unwrap();
+        let wide = far_width(&top(100, 316), &cam).unwrap();
+        assert!(narrow > 0.3 && narrow < 3.0, "{narrow} m");
+        assert!(wide > 4.0 * narrow, "{wide} m vs {narrow} m");
+        assert_eq!(far_width(&top(200, 200), &cam), Some(0.0));
     }
 
     #[test]
