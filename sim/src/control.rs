@@ -1497,15 +1497,20 @@ mod tests {
         assert!(held < 0.03, "held {held} m");
     }
 
-    #[test]
-    fn a_corridor_wide_far_end_releases_the_hold() {
-        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-        let o = |d: f32| Odometry {
+    /// The odometry of a robot `d` metres along the x axis.
+    fn along(d: f32) -> Odometry {
+        Odometry {
             x: d,
             y: 0.0,
             yaw: 0.0,
             distance: d,
-        };
+        }
+    }
+
+    #[test]
+    fn a_corridor_wide_far_end_releases_the_hold() {
+        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        let o = along;
         c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
         c.command(o(0.0));
         c.observe_far_width(Some(1.2));
@@ -1557,12 +1562,7 @@ mod tests {
     #[test]
     fn gating_holds_then_slows_then_stops_and_resumes() {
         let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-        let o = |d: f32| Odometry {
-            x: d,
-            y: 0.0,
-            yaw: 0.0,
-            distance: d,
-        };
+        let o = along;
         assert_eq!(c.command(o(0.0)).speed, 0.0, "no line yet: wait");
         let g = straight_ahead();
         c.observe(Measurement::Line(g), o(0.0), o(0.0));
@@ -1723,12 +1723,7 @@ mod tests {
     #[test]
     fn an_emptying_view_holds_course_longer() {
         let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-        let o = |d: f32| Odometry {
-            x: d,
-            y: 0.0,
-            yaw: 0.0,
-            distance: d,
-        };
+        let o = along;
         c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
         c.observe_plant_share(0.3);
         c.command(o(1.0));
