@@ -1027,9 +1027,10 @@ impl Controller {
                 self.path.pop_front();
             }
         }
-        let hold = if self.frozen_kappa.is_some() {
+        let hold = if self.emptying && self.frozen_kappa.is_some() {
             // The curvature is held at what it was before the end came into view, so the
-            // estimate holds for metres on a bend too.
+            // estimate holds for metres on a bend too. Not on the far-open cue alone: a sun
+            // patch opens the far end too, and the robot drove 2.5 m blind into the shrubs.
             p.end_hold_distance.max(p.hold_distance)
         } else if self.emptying {
             // On a bend by the estimate or by the path driven, hold only the usual distance.
