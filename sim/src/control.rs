@@ -274,8 +274,8 @@ pub struct ControlParams {
     /// from 0.02 to 0 1/m over the last 4 m, confident frames came 2–10° and 10 cm off, and the
     /// robot ran 27 cm wide of the curve. While the far end is open the estimate's curvature is
     /// held (prior `far_open_sigma` around what it was `far_open_lookback` metres before the
-    /// cue), points must lie within `far_open_gate` of it, it does not restart, and it holds
-    /// for `end_hold_distance` without measurements (0 = never).
+    /// cue), points must lie within `far_open_gate` of it, it does not restart, and once the
+    /// view also empties it holds for `end_hold_distance` on a bend too (0 = never).
     pub far_open_factor: f32,
     /// Distance (m) before the far-open cue at which the estimate's curvature is taken as the
     /// row's: the far points of the last few metres before the cue are already past the end.
