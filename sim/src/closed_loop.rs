@@ -407,6 +407,12 @@ pub fn run(
             let sides = det
                 .sides
                 .map(|side| side.and_then(|l| crate::control::ground_line(&l, [true; 4], &level)));
+            // A confident frame whose edges disagree (beside a gap) counts as its better edge.
+            let skewed = gl
+                .is_some()
+                .then(|| controller.skewed_sides(&sides, odo))
+                .flatten();
+            let gl = if skewed.is_some() { None } else { gl };
             if gl.is_some()
                 && let [Some(left), Some(right)] = &sides
                 && let Some(half) = crate::control::half_width(left, right)
@@ -415,14 +421,14 @@ pub fn run(
             }
             // One side only; or a far end too wide for a corridor (a gap showing the next row)
             // where exactly one side is where the corridor's edge should be.
-            let lone = match (det.no_line, sides) {
+            let lone = skewed.unwrap_or(match (det.no_line, sides) {
                 (Some(NoLine::OneEdge), s) => s,
                 (Some(NoLine::Implausible), [Some(l), Some(r)]) => [
                     controller.edge_is_plausible(&l, true, odo).then_some(l),
                     controller.edge_is_plausible(&r, false, odo).then_some(r),
                 ],
                 _ => [None, None],
-            };
+            });
             let one_edge = match lone {
                 [Some(line), None] => Some(Measurement::Edge { line, left: true }),
                 [None, Some(line)] => Some(Measurement::Edge { line, left: false }),

@@ -253,6 +253,15 @@ pub struct ControlParams {
     pub one_edge_max_angle: f32,
     /// Largest distance (m) between the centre a lone edge implies and the estimate's.
     pub one_edge_max_offset: f32,
+    /// Largest angle (rad) between a confident frame's two edges on the ground, on a straight
+    /// row; 0 (the default) = no check. Beside a gap the octagon's side on the gap's side runs
+    /// from the corridor's far end to the image's corner: the frame is called confident, its
+    /// centre line comes 20–40 cm and 4–7° off, and its edges disagree by 5–9°. With a limit,
+    /// such a frame counts as its one edge that agrees best with the estimate. At 4° (1 m/s,
+    /// seeds 1–10): gaps 2.8 → 2.5 cm mean, 11.5 → 10.4 cm max; but curved 9 → 8 of 10
+    /// completed (seed 6 stops 2.5 m before the end) although the check is skipped on bends.
+    /// Off until the row's end copes with it (sim/README.md).
+    pub edge_skew_max: f32,
     /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
     /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
     /// give no corridor (its far end opens), so there the robot holds its course for
@@ -316,6 +325,7 @@ impl Default for ControlParams {
             one_edge_weight: 0.5,
             one_edge_max_angle: 5f32.to_radians(),
             one_edge_max_offset: 0.2,
+            edge_skew_max: 0.0,
             end_share: 0.15,
             end_hold_distance: 2.5,
             chord_correction: 1.0,
@@ -329,7 +339,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 33] = [
+    pub const NAMES: [&'static str; 34] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -356,6 +366,7 @@ impl ControlParams {
         "one_edge_weight",
         "one_edge_max_angle",
         "one_edge_max_offset",
+        "edge_skew_max",
         "end_share",
         "end_hold_distance",
         "chord_correction",
@@ -394,6 +405,7 @@ impl ControlParams {
             "one_edge_weight" => &mut self.one_edge_weight,
             "one_edge_max_angle" => &mut self.one_edge_max_angle,
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
+            "edge_skew_max" => &mut self.edge_skew_max,
             "end_share" => &mut self.end_share,
             "end_hold_distance" => &mut self.end_hold_distance,
             "chord_correction" => &mut self.chord_correction,
@@ -494,6 +506,7 @@ impl ControlParams {
             0.01,
             2.0,
         )?;
+        check_range("control.edge_skew_max", self.edge_skew_max, 0.0, 1.5)?;
         check_range("control.end_share", self.end_share, 0.0, 1.0)?;
         check_range(
             "control.end_hold_distance",
@@ -778,7 +791,48 @@ impl Controller {
     /// estimate's (before there is one, of the robot) 2 m ahead. A gap can show the next row's
     /// edge, 2–3 m out; the last shrub at a row's end, seen from beside it, a "side" 10–40° off.
     pub fn edge_is_plausible(&self, line: &GroundLine, left: bool, at: Odometry) -> bool {
+        let (angle, off) = self.edge_misfit(line, left, at);
         let p = &self.params;
+        angle.abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset
+    }
+
+    /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
+    /// more than `edge_skew_max` on a straight row, the one edge to use instead of its centre
+    /// line (`Some([None, None])` when neither edge is plausible); None for a frame to use
+    /// whole.
+    pub fn skewed_sides(
+        &self,
+        sides: &[Option<GroundLine>; 2],
+        at: Odometry,
+    ) -> Option<[Option<GroundLine>; 2]> {
+        let p = &self.params;
+        let [Some(l), Some(r)] = sides else {
+            return None;
+        };
+        let kappa = self
+            .curvature()
+            .unwrap_or(0.0)
+            .abs()
+            .max(self.path_turn().abs());
+        let skew = wrap(l.slope.atan() - r.slope.atan()).abs();
+        if p.edge_skew_max <= 0.0 || p.bend(kappa) >= 0.5 || skew <= p.edge_skew_max {
+            return None;
+        }
+        let misfit = |line: &GroundLine, left: bool| {
+            self.edge_is_plausible(line, left, at)
+                .then(|| self.edge_misfit(line, left, at).0.abs())
+        };
+        Some(match (misfit(l, true), misfit(r, false)) {
+            (Some(a), Some(b)) if a <= b => [Some(*l), None],
+            (Some(_), None) => [Some(*l), None],
+            (_, Some(_)) => [None, Some(*r)],
+            (None, None) => [None, None],
+        })
+    }
+
+    /// How far a lone edge's direction (rad) and the centre it implies 2 m ahead (m) lie from
+    /// the estimate (from straight ahead and the robot's axis before there is one).
+    pub fn edge_misfit(&self, line: &GroundLine, left: bool, at: Odometry) -> (f32, f32) {
         // The implied centre 2 m ahead, in the capture frame.
         let centre = (AHEAD, line.y0 + line.slope * AHEAD + self.edge_shift(left));
         let along = at.yaw + line.slope.atan();
@@ -793,7 +847,7 @@ impl Controller {
             }
             None => (at.yaw, centre.1),
         };
-        wrap(along - row).abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset
+        (wrap(along - row), off)
     }
 
     /// How far across the corridor (m, + = left) its centre lies from its `left` (or right) edge.
@@ -812,9 +866,15 @@ impl Controller {
     }
 
     /// Takes one measurement of half the corridor's width (m), from a frame that showed both
-    /// edges ([`half_width`]). A value far from the estimate (a gap's far edge) is ignored.
+    /// edges ([`half_width`]). A value far from the estimate (a gap's far edge) is ignored, and
+    /// so is every value while the far end is open: beside a gap the far edge recedes a little
+    /// each frame, and the estimate crept from 0.66 to 1.06 m after it (gaps seed 3 at 0.3 m/s),
+    /// which put the centre implied by the lone good edge 0.4 m off and stopped the robot.
     pub fn observe_half_width(&mut self, half: f32) {
         let p = &self.params;
+        if self.frozen_kappa.is_some() {
+            return;
+        }
         if half.is_finite() && (half - self.half_width).abs() <= 0.5 * p.half_width {
             self.half_width += p.half_width_gain * (half - self.half_width);
         }
@@ -901,9 +961,7 @@ impl Controller {
             return true;
         }
         let p = &self.params;
-        let kappa = self
-            .frozen_kappa
-            .unwrap_or_else(|| self.fit.map_or(0.0, |f| 2.0 * f.c));
+        let kappa = self.frozen_kappa.or(self.curvature()).unwrap_or(0.0);
         let (window, sigma_near, sigma_per_m) = p.at_curvature(kappa);
         // The chord bias at the curvature the robot has been driving, not the estimate's: the
         // correction moves the far points along the bend, so at the estimate's own curvature it
@@ -1035,8 +1093,8 @@ impl Controller {
         } else if self.emptying {
             // On a bend by the estimate or by the path driven, hold only the usual distance.
             let kappa = self
-                .fit
-                .map_or(0.0, |f| 2.0 * f.c)
+                .curvature()
+                .unwrap_or(0.0)
                 .abs()
                 .max(self.path_turn().abs());
             let straight = 1.0 - p.bend(kappa);
@@ -1529,6 +1587,68 @@ mod tests {
         );
         c.observe_far_width(Some(1.0));
         assert_eq!(c.frozen_curvature(), None);
+    }
+
+    #[test]
+    fn a_frame_whose_edges_disagree_counts_as_its_better_edge() {
+        let o = along(0.0);
+        let edge = |y: f32, slope: f32| Some(seen(o, &move |x| y + slope * (x - 1.9), [0.0; 2]));
+        let (left, right) = (edge(0.65, 0.0), edge(-0.65, 0.0));
+        // The octagon's left side beside a gap: from the corridor's far end to the image's corner.
+        let (left_skewed, right_skewed) = (edge(0.65, 0.12), edge(-0.65, -0.12));
+        let with = |limit_deg: f32| {
+            let p = ControlParams {
+                edge_skew_max: limit_deg.to_radians(),
+                ..ControlParams::default()
+            };
+            let mut c = Controller::new(p, 1.0).unwrap();
+            for _ in 0..3 {
+                c.observe(Measurement::Line(straight_ahead()), o, o);
+            }
+            c
+        };
+        let off = with(0.0);
+        assert_eq!(off.skewed_sides(&[left_skewed, right], o), None, "no check");
+        let c = with(4.0);
+        assert_eq!(c.skewed_sides(&[left, right], o), None, "parallel edges");
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, None], o),
+            None,
+            "one side only"
+        );
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, right], o),
+            Some([None, right])
+        );
+        assert_eq!(c.skewed_sides(&[left, right_skewed], o), Some([left, None]));
+        // Both 3.4° off the estimate, so both plausible: the left one is kept on a tie.
+        let (l, r) = (edge(0.65, 0.06), edge(-0.65, -0.06));
+        assert_eq!(c.skewed_sides(&[l, r], o), Some([l, None]));
+        // Both 7° off: neither edge is used, nor the frame.
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, right_skewed], o),
+            Some([None, None])
+        );
+    }
+
+    #[test]
+    fn the_corridor_width_holds_while_the_far_end_is_open() {
+        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        let o = along;
+        c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
+        c.command(o(0.0));
+        c.observe_half_width(0.7);
+        let before = c.half_width();
+        assert!(before > 0.65, "a corridor-wide measurement moves it");
+        c.observe_far_width(Some(2.5));
+        // Beside a gap the far edge recedes a little each frame.
+        for i in 0..20 {
+            c.observe_half_width(before + 0.02 * i as f32);
+        }
+        assert_eq!(c.half_width(), before);
+        c.observe_far_width(Some(1.2));
+        c.observe_half_width(0.8);
+        assert!(c.half_width() > before, "released with the far end");
     }
 
     #[test]
