@@ -254,19 +254,23 @@ pub struct ControlParams {
     /// Largest distance (m) between the centre a lone edge implies and the estimate's.
     pub one_edge_max_offset: f32,
     /// Largest angle (rad) between a confident frame's two edges on the ground, on a straight
-    /// row; 0 (the default) = no check. Beside a gap the octagon's side on the gap's side runs
-    /// from the corridor's far end to the image's corner: the frame is called confident, its
-    /// centre line comes 20–40 cm and 4–7° off, and its edges disagree by 5–9°. With a limit,
-    /// such a frame counts as its one edge that agrees best with the estimate. At 4° (1 m/s,
-    /// seeds 1–10): gaps 2.8 → 2.5 cm mean, 11.5 → 10.4 cm max; but curved 9 → 8 of 10
-    /// completed (seed 6 stops 2.5 m before the end) although the check is skipped on bends.
-    /// Off until the row's end copes with it (sim/README.md).
+    /// row (0 = no check). Beside a gap the octagon's side on the gap's side runs from the
+    /// corridor's far end to the image's corner: the frame is called confident, its centre
+    /// line comes 20–40 cm and 4–7° off, and its edges disagree by 5–9°. Such a frame counts
+    /// as its one edge that agrees best with the estimate. Skipped on bends, where the two
+    /// edges' straight fits disagree anyway.
     pub edge_skew_max: f32,
     /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
     /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
     /// give no corridor (its far end opens), so there the robot holds its course for
     /// `end_hold_distance` instead of `hold_distance`, to reach the row-end cue.
     pub end_share: f32,
+    /// While the far end is open, the view also counts as emptying once its plant share is
+    /// below this fraction of its running mean from before (0 = only `end_share`). At a bent
+    /// row's end the outer rows stay in view: the share fell from 0.36–0.45 to 0.18–0.26, never
+    /// to 0.15, the hold was the short one and the robot stopped 0.4 m short of the end (curved
+    /// seed 1 at 1 m/s).
+    pub end_share_rel: f32,
     /// Hold distance while the view is emptying (m), on a straight row; it shrinks to
     /// `hold_distance` as the estimated curvature reaches `curvature_ref` (a curve's estimate
     /// from its last, biased frames does not hold for metres: curved seed 5 at 1 m/s drifted
@@ -325,8 +329,9 @@ impl Default for ControlParams {
             one_edge_weight: 0.5,
             one_edge_max_angle: 5f32.to_radians(),
             one_edge_max_offset: 0.2,
-            edge_skew_max: 0.0,
+            edge_skew_max: 4f32.to_radians(),
             end_share: 0.15,
+            end_share_rel: 0.6,
             end_hold_distance: 2.5,
             chord_correction: 1.0,
             far_open_factor: 1.5,
@@ -339,7 +344,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 34] = [
+    pub const NAMES: [&'static str; 35] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -368,6 +373,7 @@ impl ControlParams {
         "one_edge_max_offset",
         "edge_skew_max",
         "end_share",
+        "end_share_rel",
         "end_hold_distance",
         "chord_correction",
         "far_open_factor",
@@ -407,6 +413,7 @@ impl ControlParams {
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
             "edge_skew_max" => &mut self.edge_skew_max,
             "end_share" => &mut self.end_share,
+            "end_share_rel" => &mut self.end_share_rel,
             "end_hold_distance" => &mut self.end_hold_distance,
             "chord_correction" => &mut self.chord_correction,
             "far_open_factor" => &mut self.far_open_factor,
@@ -508,6 +515,7 @@ impl ControlParams {
         )?;
         check_range("control.edge_skew_max", self.edge_skew_max, 0.0, 1.5)?;
         check_range("control.end_share", self.end_share, 0.0, 1.0)?;
+        check_range("control.end_share_rel", self.end_share_rel, 0.0, 1.0)?;
         check_range(
             "control.end_hold_distance",
             self.end_hold_distance,
@@ -733,8 +741,11 @@ pub struct Controller {
     /// Odometry distance at which the row-end cue arrived.
     row_end_at: Option<f32>,
     half_width: f32,
-    /// The last frame's plant share was below `end_share`.
+    /// The last frame's plant share was below `end_share` (or, with the far end open, below
+    /// `end_share_rel` of `share_mean`).
     emptying: bool,
+    /// Running mean of the plant share over frames while the far end was not open.
+    share_mean: Option<f32>,
     /// (distance, yaw, the estimate's curvature) every quarter metre over the last few metres:
     /// the curvature the robot has been driving, a check on the estimate's own, and what the
     /// estimate said before the far end opened.
@@ -762,6 +773,7 @@ impl Controller {
             row_end_at: None,
             half_width: params.half_width,
             emptying: false,
+            share_mean: None,
             path: VecDeque::new(),
             frozen_kappa: None,
             chord: ChordBias::default(),
@@ -862,7 +874,16 @@ impl Controller {
     /// Takes the plant share of the latest frame (the net's, whole frame): a view that empties
     /// means the row's end is near (see [`ControlParams::end_share`]).
     pub fn observe_plant_share(&mut self, share: f32) {
-        self.emptying = share < self.params.end_share;
+        let p = &self.params;
+        if !share.is_finite() {
+            return;
+        }
+        let relative = self.frozen_kappa.is_some()
+            && self.share_mean.is_some_and(|m| share < p.end_share_rel * m);
+        self.emptying = share < p.end_share || relative;
+        if self.frozen_kappa.is_none() {
+            self.share_mean = Some(self.share_mean.map_or(share, |m| m + 0.05 * (share - m)));
+        }
     }
 
     /// Takes one measurement of half the corridor's width (m), from a frame that showed both
@@ -1856,6 +1877,32 @@ mod tests {
         assert!((c.command(o(3.0)).speed - 0.4).abs() < 1e-6);
         assert_eq!(c.command(o(3.4)).speed, 0.0);
         assert_eq!(c.gate(), Gate::Stopped);
+    }
+
+    #[test]
+    fn a_halved_share_with_the_far_end_open_is_an_emptying_view() {
+        let o = along;
+        let run = |far_width: f32, shares: &[f32]| {
+            let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+            c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
+            c.command(o(0.0));
+            for _ in 0..40 {
+                c.observe_plant_share(0.4);
+            }
+            c.observe_far_width(Some(far_width));
+            for &s in shares {
+                c.observe_plant_share(s);
+            }
+            c.command(o(2.4));
+            c.gate()
+        };
+        // Outer rows in view at a bend's end: 0.4 → 0.2, never below end_share (0.15).
+        assert_eq!(run(2.5, &[0.2]), Gate::Holding, "the long hold");
+        assert_eq!(run(1.2, &[0.2]), Gate::Stopped, "far end closed: a gap");
+        assert_eq!(run(2.5, &[0.3]), Gate::Stopped, "share not halved");
+        // The mean is not taken while the far end is open, so a long fade still counts.
+        assert_eq!(run(2.5, &[0.3, 0.3, 0.3, 0.3, 0.2]), Gate::Holding);
+        assert_eq!(run(2.5, &[f32::NAN]), Gate::Stopped, "no share, no change");
     }
 
     #[test]
