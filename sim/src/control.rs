@@ -1587,12 +1587,17 @@ mod tests {
         }
     }
 
+    /// A controller with a straight estimate along x from the origin, in the tracking gate.
+    fn tracking() -> Controller {
+        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        c.observe(Measurement::Line(straight_ahead()), along(0.0), along(0.0));
+        c.command(along(0.0));
+        c
+    }
+
     #[test]
     fn a_corridor_wide_far_end_releases_the_hold() {
-        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-        let o = along;
-        c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
-        c.command(o(0.0));
+        let mut c = tracking();
         c.observe_far_width(Some(1.2));
         assert_eq!(c.frozen_curvature(), None, "1.2 m is a corridor's far end");
         c.observe_far_width(Some(2.5));
@@ -1654,10 +1659,7 @@ mod tests {
 
     #[test]
     fn the_corridor_width_holds_while_the_far_end_is_open() {
-        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-        let o = along;
-        c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
-        c.command(o(0.0));
+        let mut c = tracking();
         c.observe_half_width(0.7);
         let before = c.half_width();
         assert!(before > 0.65, "a corridor-wide measurement moves it");
@@ -1883,9 +1885,7 @@ mod tests {
     fn a_halved_share_with_the_far_end_open_is_an_emptying_view() {
         let o = along;
         let run = |far_width: f32, shares: &[f32]| {
-            let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
-            c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
-            c.command(o(0.0));
+            let mut c = tracking();
             for _ in 0..40 {
                 c.observe_plant_share(0.4);
             }
