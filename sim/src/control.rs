@@ -821,11 +821,7 @@ impl Controller {
         let [Some(l), Some(r)] = sides else {
             return None;
         };
-        let kappa = self
-            .curvature()
-            .unwrap_or(0.0)
-            .abs()
-            .max(self.path_turn().abs());
+        let kappa = self.turn_seen();
         let skew = wrap(l.slope.atan() - r.slope.atan()).abs();
         if p.edge_skew_max <= 0.0 || p.bend(kappa) >= 0.5 || skew <= p.edge_skew_max {
             return None;
@@ -1078,6 +1074,15 @@ impl Controller {
         true
     }
 
+    /// How bent the row looks (1/m, unsigned): by the estimate or by the path driven, whichever
+    /// says more.
+    fn turn_seen(&self) -> f32 {
+        self.curvature()
+            .unwrap_or(0.0)
+            .abs()
+            .max(self.path_turn().abs())
+    }
+
     /// Signed curvature (1/m, + = turning left) of the path driven over the last
     /// [`PATH_SPAN`] metres (0 before there are 2 m of it).
     fn path_turn(&self) -> f32 {
@@ -1113,11 +1118,7 @@ impl Controller {
             p.end_hold_distance.max(p.hold_distance)
         } else if self.emptying {
             // On a bend by the estimate or by the path driven, hold only the usual distance.
-            let kappa = self
-                .curvature()
-                .unwrap_or(0.0)
-                .abs()
-                .max(self.path_turn().abs());
+            let kappa = self.turn_seen();
             let straight = 1.0 - p.bend(kappa);
             p.hold_distance + (p.end_hold_distance - p.hold_distance).max(0.0) * straight
         } else {
