@@ -803,9 +803,15 @@ impl Controller {
     /// estimate's (before there is one, of the robot) 2 m ahead. A gap can show the next row's
     /// edge, 2–3 m out; the last shrub at a row's end, seen from beside it, a "side" 10–40° off.
     pub fn edge_is_plausible(&self, line: &GroundLine, left: bool, at: Odometry) -> bool {
+        self.plausible_angle(line, left, at).is_some()
+    }
+
+    /// A plausible lone edge's angle off the estimate (rad, unsigned); None if implausible.
+    fn plausible_angle(&self, line: &GroundLine, left: bool, at: Odometry) -> Option<f32> {
         let (angle, off) = self.edge_misfit(line, left, at);
         let p = &self.params;
-        angle.abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset
+        (angle.abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset)
+            .then_some(angle.abs())
     }
 
     /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
@@ -826,21 +832,22 @@ impl Controller {
         if p.edge_skew_max <= 0.0 || p.bend(kappa) >= 0.5 || skew <= p.edge_skew_max {
             return None;
         }
-        let misfit = |line: &GroundLine, left: bool| {
-            self.edge_is_plausible(line, left, at)
-                .then(|| self.edge_misfit(line, left, at).0.abs())
-        };
-        Some(match (misfit(l, true), misfit(r, false)) {
-            (Some(a), Some(b)) if a <= b => [Some(*l), None],
-            (Some(_), None) => [Some(*l), None],
-            (_, Some(_)) => [None, Some(*r)],
-            (None, None) => [None, None],
-        })
+        Some(
+            match (
+                self.plausible_angle(l, true, at),
+                self.plausible_angle(r, false, at),
+            ) {
+                (Some(a), Some(b)) if a <= b => [Some(*l), None],
+                (Some(_), None) => [Some(*l), None],
+                (_, Some(_)) => [None, Some(*r)],
+                (None, None) => [None, None],
+            },
+        )
     }
 
     /// How far a lone edge's direction (rad) and the centre it implies 2 m ahead (m) lie from
     /// the estimate (from straight ahead and the robot's axis before there is one).
-    pub fn edge_misfit(&self, line: &GroundLine, left: bool, at: Odometry) -> (f32, f32) {
+    fn edge_misfit(&self, line: &GroundLine, left: bool, at: Odometry) -> (f32, f32) {
         // The implied centre 2 m ahead, in the capture frame.
         let centre = (AHEAD, line.y0 + line.slope * AHEAD + self.edge_shift(left));
         let along = at.yaw + line.slope.atan();
