@@ -257,9 +257,14 @@ pub struct ControlParams {
     /// row (0 = no check). Beside a gap the octagon's side on the gap's side runs from the
     /// corridor's far end to the image's corner: the frame is called confident, its centre
     /// line comes 20–40 cm and 4–7° off, and its edges disagree by 5–9°. Such a frame counts
-    /// as its one edge that agrees best with the estimate. Skipped on bends, where the two
-    /// edges' straight fits disagree anyway.
+    /// as its one edge that agrees best with the estimate. On bends `edge_skew_bent` applies.
     pub edge_skew_max: f32,
+    /// `edge_skew_max` where the estimate or the path bends by half of `curvature_ref` or more
+    /// (0 = no check there). The two edges' straight fits of a curve disagree more than on a
+    /// straight row (good frames: median 2.8°, 90th percentile 7.3°); confident frames more
+    /// than 20 px off, mostly beside gaps, had a median of 10.2° (curved seeds 5, 6, 9 at
+    /// 1 m/s: 8° flags 91 of 132 of those and 58 of 782 good frames, which count as an edge).
+    pub edge_skew_bent: f32,
     /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
     /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
     /// give no corridor (its far end opens), so there the robot holds its course for
@@ -330,6 +335,7 @@ impl Default for ControlParams {
             one_edge_max_angle: 5f32.to_radians(),
             one_edge_max_offset: 0.2,
             edge_skew_max: 4f32.to_radians(),
+            edge_skew_bent: 8f32.to_radians(),
             end_share: 0.15,
             end_share_rel: 0.6,
             end_hold_distance: 2.5,
@@ -344,7 +350,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 35] = [
+    pub const NAMES: [&'static str; 36] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -372,6 +378,7 @@ impl ControlParams {
         "one_edge_max_angle",
         "one_edge_max_offset",
         "edge_skew_max",
+        "edge_skew_bent",
         "end_share",
         "end_share_rel",
         "end_hold_distance",
@@ -412,6 +419,7 @@ impl ControlParams {
             "one_edge_max_angle" => &mut self.one_edge_max_angle,
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
             "edge_skew_max" => &mut self.edge_skew_max,
+            "edge_skew_bent" => &mut self.edge_skew_bent,
             "end_share" => &mut self.end_share,
             "end_share_rel" => &mut self.end_share_rel,
             "end_hold_distance" => &mut self.end_hold_distance,
@@ -514,6 +522,7 @@ impl ControlParams {
             2.0,
         )?;
         check_range("control.edge_skew_max", self.edge_skew_max, 0.0, 1.5)?;
+        check_range("control.edge_skew_bent", self.edge_skew_bent, 0.0, 1.5)?;
         check_range("control.end_share", self.end_share, 0.0, 1.0)?;
         check_range("control.end_share_rel", self.end_share_rel, 0.0, 1.0)?;
         check_range(
@@ -815,7 +824,7 @@ impl Controller {
     }
 
     /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
-    /// more than `edge_skew_max` on a straight row, the one edge to use instead of its centre
+    /// more than `edge_skew_max` (`edge_skew_bent` on a bend), the one edge to use instead of its centre
     /// line (`Some([None, None])` when neither edge is plausible); None for a frame to use
     /// whole.
     pub fn skewed_sides(
@@ -829,7 +838,12 @@ impl Controller {
         };
         let kappa = self.turn_seen();
         let skew = wrap(l.slope.atan() - r.slope.atan()).abs();
-        if p.edge_skew_max <= 0.0 || p.bend(kappa) >= 0.5 || skew <= p.edge_skew_max {
+        let limit = if p.bend(kappa) >= 0.5 {
+            p.edge_skew_bent
+        } else {
+            p.edge_skew_max
+        };
+        if limit <= 0.0 || skew <= limit {
             return None;
         }
         Some(
@@ -1663,6 +1677,55 @@ mod tests {
             c.skewed_sides(&[left_skewed, right_skewed], o),
             Some([None, None])
         );
+    }
+
+    #[test]
+    fn on_a_bend_the_edges_may_disagree_more() {
+        // Frames along a 50 m arc bend the estimate (0.02 1/m, past half of `curvature_ref`).
+        let r = 50.0f32;
+        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let on_arc = |d: f32| Odometry {
+            x: d,
+            y: row(d),
+            yaw: (d / r).asin(),
+            distance: d,
+        };
+        let bent = |limit_deg: f32| {
+            let p = ControlParams {
+                edge_skew_bent: limit_deg.to_radians(),
+                ..ControlParams::default()
+            };
+            let mut c = Controller::new(p, 1.0).unwrap();
+            for k in 0..=20 {
+                let o = on_arc(0.2 * k as f32);
+                c.observe(Measurement::Line(seen(o, &row, [0.0; 2])), o, o);
+            }
+            c
+        };
+        let o = on_arc(4.0);
+        let edge = |y: f32, slope: f32| {
+            Some(GroundLine {
+                y0: y,
+                slope,
+                ..straight_ahead()
+            })
+        };
+        let c = bent(8.0);
+        assert!(
+            c.turn_seen() > 0.5 * c.params.curvature_ref,
+            "{}",
+            c.turn_seen()
+        );
+        // Edges 6° apart: flagged on a straight row (4°), not on this bend (8°).
+        let six = [edge(0.65, 0.0), edge(-0.65, 6f32.to_radians().tan())];
+        assert_eq!(c.skewed_sides(&six, o), None, "6° on a bend");
+        assert!(
+            tracking().skewed_sides(&six, along(0.0)).is_some(),
+            "6° straight"
+        );
+        let ten = [edge(0.65, 0.0), edge(-0.65, 10f32.to_radians().tan())];
+        assert!(c.skewed_sides(&ten, o).is_some(), "10° on a bend");
+        assert_eq!(bent(0.0).skewed_sides(&ten, o), None, "no check on bends");
     }
 
     #[test]
