@@ -824,9 +824,9 @@ impl Controller {
     }
 
     /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
-    /// more than `edge_skew_max` (`edge_skew_bent` on a bend), the one edge to use instead of its centre
-    /// line (`Some([None, None])` when neither edge is plausible); None for a frame to use
-    /// whole.
+    /// more than `edge_skew_max` (`edge_skew_bent` on a bend), the one edge to use instead of
+    /// its centre line (`Some([None, None])` when neither edge is plausible); None for a frame
+    /// to use whole.
     pub fn skewed_sides(
         &self,
         sides: &[Option<GroundLine>; 2],
