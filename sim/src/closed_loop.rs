@@ -421,7 +421,7 @@ pub fn run(
             }
             // One side only; or a far end too wide for a corridor (a gap showing the next row)
             // where exactly one side is where the corridor's edge should be.
-            let lone = skewed.unwrap_or(match (det.no_line, sides) {
+            let lone = skewed.unwrap_or_else(|| match (det.no_line, sides) {
                 (Some(NoLine::OneEdge), s) => s,
                 (Some(NoLine::Implausible), [Some(l), Some(r)]) => [
                     controller.edge_is_plausible(&l, true, odo).then_some(l),
