@@ -1457,7 +1457,7 @@ mod tests {
     #[test]
     fn a_known_chord_bias_is_taken_off_on_a_bend() {
         let r = 50.0f32;
-        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let row = arc(r);
         let table = [(1.0, -0.3), (1.9, 0.6), (4.0, -2.0), (6.5, -9.0)];
         let chord = ChordBias::uniform(table);
         let bias = move |x: f32| chord.at(Side::Centre, x, 1.0 / r);
@@ -1544,7 +1544,7 @@ mod tests {
     #[test]
     fn an_open_far_end_holds_the_curvature() {
         let r = 50.0f32;
-        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let row = arc(r);
         let slope = move |x: f32| x / (r * r - x * x).max(1e-6).sqrt();
         let run = |factor: f32| {
             let p = ControlParams {
@@ -1597,6 +1597,11 @@ mod tests {
             "{held} m held vs {followed} m followed"
         );
         assert!(held < 0.03, "held {held} m");
+    }
+
+    /// A row bending left on a circle of radius `r` from the origin along x: its y at x.
+    fn arc(r: f32) -> impl Fn(f32) -> f32 + Copy {
+        move |x| r - (r * r - x * x).max(0.0).sqrt()
     }
 
     /// The odometry of a robot `d` metres along the x axis.
@@ -1683,7 +1688,7 @@ mod tests {
     fn on_a_bend_the_edges_may_disagree_more() {
         // Frames along a 50 m arc bend the estimate (0.02 1/m, past half of `curvature_ref`).
         let r = 50.0f32;
-        let row = move |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let row = arc(r);
         let on_arc = |d: f32| Odometry {
             x: d,
             y: row(d),
