@@ -175,6 +175,15 @@ pub fn half_width(left: &GroundLine, right: &GroundLine) -> Option<f32> {
     (half.is_finite() && half > 0.0).then_some(half)
 }
 
+/// |kappa| / reference, capped at 1 (1 for a non-finite kappa).
+fn ramp(kappa: f32, reference: f32) -> f32 {
+    if kappa.is_finite() {
+        (kappa.abs() / reference).min(1.0)
+    } else {
+        1.0
+    }
+}
+
 /// Tuning of the controller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlParams {
@@ -284,6 +293,11 @@ pub struct ControlParams {
     /// Share of the modelled chord bias (see [`crate::chord`]) subtracted from each frame's
     /// ground points, at the curvature of the path driven (0 = none, 1 = all of it).
     pub chord_correction: f32,
+    /// Estimated curvature (1/m) at and above which the chord correction applies in full; below
+    /// it the correction fades to none at 0, because on a straight row the path's curvature is
+    /// the robot's own weave. Apart from `curvature_ref`: bent rows' estimates run low (−0.012 on
+    /// a −0.0157 1/m row), so at 1/80 m the correction held itself too small.
+    pub chord_ref: f32,
     /// Width of the soil across the top of the image (on the ground, in corridor widths) above
     /// which the row's far end counts as open: the row ends within about 4.5 m, or a gap shows
     /// the headland or the next row. Mid-row it is 0.7–1.3; it passes 1.5 some 4.4 m before a
@@ -303,6 +317,11 @@ pub struct ControlParams {
     /// Innovation gate (m) while the far end is open, without the points' sigmas: the frames
     /// there see the last shrubs and the headland, confident ones 2–10° and 10 cm off.
     pub far_open_gate: f32,
+    /// Driving (m) with a corridor-wide far end again before the held curvature is released
+    /// (0 = on the first such frame). Beside a gap and at a bent row's end single frames still
+    /// see a corridor among the open ones; released by each, the hold flickered on and off, and
+    /// on curved seed 6 the estimate restarted from a bad frame 2 m before the end.
+    pub far_open_release: f32,
 }
 
 impl Default for ControlParams {
@@ -340,17 +359,19 @@ impl Default for ControlParams {
             end_share_rel: 0.6,
             end_hold_distance: 2.5,
             chord_correction: 1.0,
+            chord_ref: 0.006,
             far_open_factor: 1.5,
             far_open_lookback: 2.0,
             far_open_sigma: 0.002,
             far_open_gate: 0.05,
+            far_open_release: 0.5,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 36] = [
+    pub const NAMES: [&'static str; 38] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -383,10 +404,12 @@ impl ControlParams {
         "end_share_rel",
         "end_hold_distance",
         "chord_correction",
+        "chord_ref",
         "far_open_factor",
         "far_open_lookback",
         "far_open_sigma",
         "far_open_gate",
+        "far_open_release",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -424,10 +447,12 @@ impl ControlParams {
             "end_share_rel" => &mut self.end_share_rel,
             "end_hold_distance" => &mut self.end_hold_distance,
             "chord_correction" => &mut self.chord_correction,
+            "chord_ref" => &mut self.chord_ref,
             "far_open_factor" => &mut self.far_open_factor,
             "far_open_lookback" => &mut self.far_open_lookback,
             "far_open_sigma" => &mut self.far_open_sigma,
             "far_open_gate" => &mut self.far_open_gate,
+            "far_open_release" => &mut self.far_open_release,
             "gate_reset" => {
                 check_range("control.gate_reset", value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
@@ -468,11 +493,13 @@ impl ControlParams {
     /// How bent a row of estimated curvature `kappa` counts: 0 straight … 1 at and above
     /// `curvature_ref` (and for a non-finite estimate).
     pub fn bend(&self, kappa: f32) -> f32 {
-        if kappa.is_finite() {
-            (kappa.abs() / self.curvature_ref).min(1.0)
-        } else {
-            1.0
-        }
+        ramp(kappa, self.curvature_ref)
+    }
+
+    /// Share of the chord correction for a row of estimated curvature `kappa`: 0 straight … 1 at
+    /// and above `chord_ref` (and for a non-finite estimate).
+    pub fn chord_bend(&self, kappa: f32) -> f32 {
+        ramp(kappa, self.chord_ref)
     }
 
     /// Rejects nonsense tunings.
@@ -532,6 +559,7 @@ impl ControlParams {
             10.0,
         )?;
         check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)?;
+        check_range("control.chord_ref", self.chord_ref, 1e-4, 1.0)?;
         check_range("control.far_open_factor", self.far_open_factor, 0.0, 20.0)?;
         check_range(
             "control.far_open_lookback",
@@ -541,6 +569,7 @@ impl ControlParams {
         )?;
         check_range("control.far_open_sigma", self.far_open_sigma, 1e-5, 1.0)?;
         check_range("control.far_open_gate", self.far_open_gate, 0.0, 1.0)?;
+        check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -762,6 +791,8 @@ pub struct Controller {
     /// The row's curvature (1/m) held while the far end is open (see
     /// [`ControlParams::far_open_factor`]).
     frozen_kappa: Option<f32>,
+    /// Odometry distance from which the far end has looked corridor-wide again.
+    narrow_since: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
     chord: ChordBias,
 }
@@ -785,6 +816,7 @@ impl Controller {
             share_mean: None,
             path: VecDeque::new(),
             frozen_kappa: None,
+            narrow_since: None,
             chord: ChordBias::default(),
             params,
         })
@@ -921,18 +953,22 @@ impl Controller {
     /// Takes the soil's width (m, on the ground) across the top of the latest frame, where the
     /// detector fitted one: a far end much wider than the corridor means the row ends within a
     /// few metres (see [`ControlParams::far_open_factor`]). On the first such frame the row's
-    /// curvature is frozen at the estimate's from `far_open_lookback` metres before; a frame
-    /// with a corridor-wide far end again releases it.
+    /// curvature is frozen at the estimate's from `far_open_lookback` metres before; frames
+    /// with a corridor-wide far end again over `far_open_release` of driving release it.
     pub fn observe_far_width(&mut self, width: Option<f32>) {
         let Some(w) = width.filter(|w| w.is_finite()) else {
             return;
         };
         let p = &self.params;
         let open = p.far_open_factor > 0.0 && w > p.far_open_factor * 2.0 * self.half_width;
-        if !open {
+        let here = self.path.back().map_or(0.0, |b| b.0);
+        if open {
+            self.narrow_since = None;
+        } else if here - *self.narrow_since.get_or_insert(here) >= p.far_open_release {
             self.frozen_kappa = None;
-        } else if self.frozen_kappa.is_none() {
-            let before = self.path.back().map_or(0.0, |b| b.0) - p.far_open_lookback;
+        }
+        if open && self.frozen_kappa.is_none() {
+            let before = here - p.far_open_lookback;
             self.frozen_kappa = self
                 .path
                 .iter()
@@ -1007,7 +1043,7 @@ impl Controller {
         // one stop). Scaled by how bent the estimate says the row is, because on a straight row
         // the path's curvature is the robot's own weave (a few cm over 7–8 m is 0.01 1/m), which
         // the correction would amplify (straight seeds 1–3: 1.8–2.1 cm mean became 1.7–2.6).
-        let chord_kappa = self.path_turn() * p.bend(kappa);
+        let chord_kappa = self.path_turn() * p.chord_bend(kappa);
         let capture = Frame2::of(at);
         let mut fresh = [None; 4];
         for ((slot, &(x, y)), &clip) in fresh
@@ -1625,6 +1661,8 @@ mod tests {
     #[test]
     fn a_corridor_wide_far_end_releases_the_hold() {
         let mut c = tracking();
+        // Released on the first narrow frame; the driving it can need is the next test's.
+        c.params.far_open_release = 0.0;
         c.observe_far_width(Some(1.2));
         assert_eq!(c.frozen_curvature(), None, "1.2 m is a corridor's far end");
         c.observe_far_width(Some(2.5));
@@ -1640,6 +1678,45 @@ mod tests {
         );
         c.observe_far_width(Some(1.0));
         assert_eq!(c.frozen_curvature(), None);
+    }
+
+    #[test]
+    fn the_hold_is_released_only_after_some_driving_with_a_narrow_far_end() {
+        let mut c = Controller::new(
+            ControlParams {
+                far_open_release: 0.5,
+                ..ControlParams::default()
+            },
+            1.0,
+        )
+        .unwrap();
+        let mut d = 0.0;
+        let mut drive_to = |c: &mut Controller, to: f32| {
+            while d < to {
+                d += 0.05;
+                c.observe(Measurement::Line(straight_ahead()), along(d), along(d));
+                c.command(along(d));
+            }
+        };
+        drive_to(&mut c, 3.0);
+        c.observe_far_width(Some(2.5));
+        assert!(c.frozen_curvature().is_some());
+        c.observe_far_width(Some(1.2));
+        drive_to(&mut c, 3.3);
+        c.observe_far_width(Some(1.2));
+        assert!(c.frozen_curvature().is_some(), "0.3 m of a narrow far end");
+        c.observe_far_width(Some(2.5));
+        drive_to(&mut c, 3.6);
+        c.observe_far_width(Some(1.2));
+        drive_to(&mut c, 4.0);
+        c.observe_far_width(Some(1.2));
+        assert!(
+            c.frozen_curvature().is_some(),
+            "an open frame starts the distance again"
+        );
+        drive_to(&mut c, 4.2);
+        c.observe_far_width(Some(1.2));
+        assert_eq!(c.frozen_curvature(), None, "0.6 m of a narrow far end");
     }
 
     #[test]
@@ -1736,6 +1813,7 @@ mod tests {
     #[test]
     fn the_corridor_width_holds_while_the_far_end_is_open() {
         let mut c = tracking();
+        c.params.far_open_release = 0.0;
         c.observe_half_width(0.7);
         let before = c.half_width();
         assert!(before > 0.65, "a corridor-wide measurement moves it");
