@@ -1301,6 +1301,18 @@ mod tests {
     }
 
     #[test]
+    fn the_chord_correction_has_its_own_reference() {
+        let p = ControlParams::default();
+        assert!(p.chord_ref < p.curvature_ref);
+        // A row bent at 1/100 m: corrected in full, though its tuning is not yet the bent one.
+        assert_eq!(p.chord_bend(-0.01), 1.0);
+        assert!(p.bend(-0.01) < 0.9);
+        assert_eq!(p.chord_bend(0.0), 0.0);
+        assert!((p.chord_bend(0.5 * p.chord_ref) - 0.5).abs() < 1e-6);
+        assert_eq!(p.chord_bend(f32::NAN), 1.0);
+    }
+
+    #[test]
     fn tunings_are_set_by_name_and_checked() {
         let mut p = ControlParams::default();
         p.set("window", 6.5).unwrap();
