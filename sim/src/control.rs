@@ -791,7 +791,8 @@ pub struct Controller {
     /// The row's curvature (1/m) held while the far end is open (see
     /// [`ControlParams::far_open_factor`]).
     frozen_kappa: Option<f32>,
-    /// Odometry distance from which the far end has looked corridor-wide again.
+    /// Odometry distance from which the far end has looked corridor-wide again (on the path's
+    /// quarter-metre steps, which is fine enough for `far_open_release`).
     narrow_since: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
     chord: ChordBias,
@@ -1720,15 +1721,15 @@ mod tests {
         c.observe_far_width(Some(2.5));
         drive_to(&mut c, 3.6);
         c.observe_far_width(Some(1.2));
-        drive_to(&mut c, 4.0);
+        drive_to(&mut c, 3.85);
         c.observe_far_width(Some(1.2));
         assert!(
             c.frozen_curvature().is_some(),
-            "an open frame starts the distance again"
+            "an open frame starts the distance again: 0.85 m since the first narrow one"
         );
-        drive_to(&mut c, 4.2);
+        drive_to(&mut c, 4.35);
         c.observe_far_width(Some(1.2));
-        assert_eq!(c.frozen_curvature(), None, "0.6 m of a narrow far end");
+        assert_eq!(c.frozen_curvature(), None, "0.75 m of a narrow far end");
     }
 
     #[test]
