@@ -955,7 +955,8 @@ impl Controller {
     /// detector fitted one: a far end much wider than the corridor means the row ends within a
     /// few metres (see [`ControlParams::far_open_factor`]). On the first such frame the row's
     /// curvature is frozen at the estimate's from `far_open_lookback` metres before; frames
-    /// with a corridor-wide far end again over `far_open_release` of driving release it.
+    /// with a corridor-wide far end again over `far_open_release` of driving release it (at
+    /// once while the robot stands).
     pub fn observe_far_width(&mut self, width: Option<f32>) {
         let Some(w) = width.filter(|w| w.is_finite()) else {
             return;
@@ -963,9 +964,12 @@ impl Controller {
         let p = &self.params;
         let open = p.far_open_factor > 0.0 && w > p.far_open_factor * 2.0 * self.half_width;
         let here = self.path.back().map_or(0.0, |b| b.0);
+        // A robot that does not drive cannot wait for distance: stopped, it would never release
+        // the hold and never take the frames that could start it again.
+        let parked = matches!(self.gate, Gate::Stopped | Gate::Waiting);
         if open {
             self.narrow_since = None;
-        } else if here - *self.narrow_since.get_or_insert(here) >= p.far_open_release {
+        } else if here - *self.narrow_since.get_or_insert(here) >= p.far_open_release || parked {
             self.frozen_kappa = None;
         }
         if open && self.frozen_kappa.is_none() {
@@ -1730,6 +1734,11 @@ mod tests {
         drive_to(&mut c, 4.35);
         c.observe_far_width(Some(1.2));
         assert_eq!(c.frozen_curvature(), None, "0.75 m of a narrow far end");
+        // A robot that has stopped releases at once.
+        c.observe_far_width(Some(2.5));
+        c.gate = Gate::Stopped;
+        c.observe_far_width(Some(1.2));
+        assert_eq!(c.frozen_curvature(), None, "stopped");
     }
 
     #[test]
