@@ -322,7 +322,16 @@ pub struct ControlParams {
     /// see a corridor among the open ones; released by each, the hold flickered on and off, and
     /// on curved seed 6 the estimate restarted from a bad frame 2 m before the end.
     pub far_open_release: f32,
+    /// Driving (m) from the first estimate over which the steering command ramps from
+    /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
+    /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
+    /// of such frames 5–8 cm off took the robot to 5–6 cm in the first 6 m (seeds 7, 8, 10).
+    /// Off by default until both ten-seed sweeps have measured it (session 11 measured 1 m/s).
+    pub start_ramp: f32,
 }
+
+/// The share of the steering command at the first estimate when `start_ramp` is set.
+pub const START_GAIN: f32 = 0.25;
 
 impl Default for ControlParams {
     fn default() -> Self {
@@ -365,13 +374,14 @@ impl Default for ControlParams {
             far_open_sigma: 0.002,
             far_open_gate: 0.05,
             far_open_release: 0.5,
+            start_ramp: 0.0,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 38] = [
+    pub const NAMES: [&'static str; 39] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -410,6 +420,7 @@ impl ControlParams {
         "far_open_sigma",
         "far_open_gate",
         "far_open_release",
+        "start_ramp",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -453,6 +464,7 @@ impl ControlParams {
             "far_open_sigma" => &mut self.far_open_sigma,
             "far_open_gate" => &mut self.far_open_gate,
             "far_open_release" => &mut self.far_open_release,
+            "start_ramp" => &mut self.start_ramp,
             "gate_reset" => {
                 check_range("control.gate_reset", value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
@@ -570,6 +582,7 @@ impl ControlParams {
         check_range("control.far_open_sigma", self.far_open_sigma, 1e-5, 1.0)?;
         check_range("control.far_open_gate", self.far_open_gate, 0.0, 1.0)?;
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
+        check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -796,6 +809,8 @@ pub struct Controller {
     narrow_since: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
     chord: ChordBias,
+    /// Odometry distance of the first estimate (for `start_ramp`).
+    started: Option<f32>,
 }
 
 impl Controller {
@@ -819,6 +834,7 @@ impl Controller {
             frozen_kappa: None,
             narrow_since: None,
             chord: ChordBias::default(),
+            started: None,
             params,
         })
     }
@@ -1130,6 +1146,7 @@ impl Controller {
             self.fit = Some(f);
         }
         if self.fit.is_some() {
+            self.started.get_or_insert(now.distance);
             self.last_good = now.distance;
             self.gate = Gate::Tracking;
         }
@@ -1219,7 +1236,18 @@ impl Controller {
         };
         Command {
             speed,
-            yaw_rate: pure_pursuit(&fit, now, speed, p),
+            yaw_rate: self.start_gain(now) * pure_pursuit(&fit, now, speed, p),
+        }
+    }
+
+    /// The share of the steering command while the first estimate is young (`start_ramp`).
+    fn start_gain(&self, now: Odometry) -> f32 {
+        let ramp = self.params.start_ramp;
+        match self.started {
+            Some(at) if ramp > 0.0 => (START_GAIN
+                + (1.0 - START_GAIN) * (now.distance - at) / ramp)
+                .clamp(START_GAIN, 1.0),
+            _ => 1.0,
         }
     }
 }
@@ -1480,6 +1508,43 @@ mod tests {
                 assert!(worst < 0.005, "{e0} {psi0} {speed}: {worst}");
                 assert!(x > speed * 25.0, "made progress: {x}");
             }
+        }
+    }
+
+    #[test]
+    fn the_steering_ramps_in_over_the_start_ramp() {
+        // The same estimate (the row 10 cm to the left), commanded from the same pose, at
+        // growing distances from the first estimate.
+        let at = |distance: f32| Odometry {
+            x: 0.0,
+            y: -0.1,
+            yaw: 0.0,
+            distance,
+        };
+        let yaw_rate = |ramp: f32, d: f32| {
+            let mut c = Controller::new(
+                ControlParams {
+                    start_ramp: ramp,
+                    ..ControlParams::default()
+                },
+                1.0,
+            )
+            .unwrap();
+            // The same line again where the command is taken, so the gate still tracks.
+            for o in [at(0.0), at(d)] {
+                c.observe(Measurement::Line(seen(o, &|_| 0.0, [0.0; 2])), o, o);
+            }
+            c.command(at(d)).yaw_rate
+        };
+        let full = yaw_rate(0.0, 0.0);
+        assert!(full > 0.01, "{full}");
+        for (d, share) in [(0.0, START_GAIN), (1.0, 0.625), (2.0, 1.0), (5.0, 1.0)] {
+            let got = yaw_rate(2.0, d) / full;
+            assert!(
+                (got - share).abs() < 1e-4,
+                "{d}: {got} of the command, not {share}"
+            );
+            assert_eq!(yaw_rate(0.0, d), full);
         }
     }
 
