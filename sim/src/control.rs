@@ -242,6 +242,14 @@ pub struct ControlParams {
     /// robot restarted on a few wrong frames: gaps seed 1 at 0.3 m/s took four confident frames
     /// 11° off beside a gap (0.12 m of driving) as a moved line and stopped 8 m short.
     pub gate_reset_distance: f32,
+    /// Wholly dropped measurements after which a robot that has stopped for want of a line
+    /// restarts the estimate from the new points, without the driving `gate_reset_distance`
+    /// asks for and while the far end is open too (0 = never). A standing robot drives no
+    /// distance and was never restarted: curved seed 4 at 1 m/s stopped 1.5 m before the row's
+    /// end, its frames showing the right edge where it was (the estimate 5–8 cm off it) for as
+    /// long as the run lasted. A standing robot's frames all see one view, so this asks for a
+    /// second of them rather than for agreement.
+    pub parked_reset: u32,
     /// Distance from where the row-end cue fires to where the robot should stand (m): the cue
     /// fires when the last plants leave the wide view, about 0.7 m before the row's end.
     pub row_end_run_on: f32,
@@ -355,6 +363,7 @@ impl Default for ControlParams {
             max_yaw_rate: 0.6,
             gate_reset: 4,
             gate_reset_distance: 0.35,
+            parked_reset: 10,
             row_end_run_on: 0.7,
             brake_decel: 0.8,
             half_width: 0.65,
@@ -381,7 +390,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 39] = [
+    pub const NAMES: [&'static str; 40] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -401,6 +410,7 @@ impl ControlParams {
         "max_yaw_rate",
         "gate_reset",
         "gate_reset_distance",
+        "parked_reset",
         "row_end_run_on",
         "brake_decel",
         "half_width",
@@ -465,15 +475,20 @@ impl ControlParams {
             "far_open_gate" => &mut self.far_open_gate,
             "far_open_release" => &mut self.far_open_release,
             "start_ramp" => &mut self.start_ramp,
-            "gate_reset" => {
-                check_range("control.gate_reset", value, 0.0, 1000.0)?;
+            "gate_reset" | "parked_reset" => {
+                let (what, count) = if name == "gate_reset" {
+                    ("control.gate_reset", &mut self.gate_reset)
+                } else {
+                    ("control.parked_reset", &mut self.parked_reset)
+                };
+                check_range(what, value, 0.0, 1000.0)?;
                 if value.fract() != 0.0 {
                     return Err(SimError::spec(
-                        "control.gate_reset",
+                        what,
                         format!("must be a whole number, got {value}"),
                     ));
                 }
-                self.gate_reset = value as u32;
+                *count = value as u32;
                 return self.validate();
             }
             _ => {
@@ -1024,8 +1039,8 @@ impl Controller {
     /// quadratic around `now`: many frames' points average the detector's frame-to-frame jitter
     /// away, which no single frame can. Points far off the current estimate are dropped (the
     /// innovation gate); when a whole frame is dropped `gate_reset` times running over at least
-    /// `gate_reset_distance` of driving, the estimate restarts from the new points. Returns false
-    /// when the gate dropped the whole frame.
+    /// `gate_reset_distance` of driving (or `parked_reset` times once stopped), the estimate
+    /// restarts from the new points. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
         let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
@@ -1091,9 +1106,10 @@ impl Controller {
             ));
         }
         let frozen = self.frozen_kappa.is_some();
-        let restart = !frozen
+        let restart = (!frozen
             && self.dropped >= p.gate_reset
-            && at.distance - self.dropped_from >= p.gate_reset_distance;
+            && at.distance - self.dropped_from >= p.gate_reset_distance)
+            || (self.gate == Gate::Stopped && p.parked_reset > 0 && self.dropped >= p.parked_reset);
         // The frame's turn against the estimate: the slope of its points' residuals along the
         // row. The estimate is a curve, so this compares like with like on a bend too.
         let skew = self.fit.and_then(|f| {
@@ -1357,6 +1373,7 @@ mod tests {
         for n in ControlParams::NAMES {
             let v = match n {
                 "gate_reset" => d.gate_reset as f32,
+                "parked_reset" => d.parked_reset as f32,
                 _ => {
                     let mut probe = d.clone();
                     probe.set(n, 0.45).unwrap();
@@ -2175,5 +2192,44 @@ mod tests {
         assert!(c.observe(Measurement::Line(shifted(1.2)), on, on));
         let (e, _) = c.errors(o).unwrap();
         assert!((e + 1.2).abs() < 1e-3, "{e}");
+    }
+
+    #[test]
+    fn a_stopped_robot_restarts_on_what_it_sees() {
+        let o = Odometry::default();
+        let here = Odometry { distance: 2.0, ..o };
+        let shifted = |at: Odometry, dy: f32| Measurement::Line(seen(at, &move |_| dy, [0.0, 0.0]));
+        // Frames after the stop that show the corridor 8 cm off the stored line (beyond the
+        // far-open gate); how many are dropped before one is taken.
+        let dropped_before_restart = |parked_reset: u32| {
+            let params = ControlParams {
+                parked_reset,
+                ..ControlParams::default()
+            };
+            let mut c = Controller::new(params, 1.0).unwrap();
+            for _ in 0..3 {
+                assert!(c.observe(shifted(o, 0.0), o, o));
+            }
+            // The far end opens (the curvature is held), the frames go: it holds, slows, stops.
+            c.observe_far_width(Some(10.0));
+            assert!(c.frozen_curvature().is_some());
+            c.command(here);
+            assert_eq!(c.gate(), Gate::Stopped);
+            let mut dropped = 0;
+            while !c.observe(shifted(here, 0.08), here, here) {
+                assert_eq!(c.gate(), Gate::Stopped);
+                dropped += 1;
+                if dropped > 100 {
+                    return None;
+                }
+            }
+            assert_eq!(c.gate(), Gate::Tracking);
+            let (e, _) = c.errors(here).unwrap();
+            assert!((e + 0.08).abs() < 0.01, "{e}");
+            Some(dropped)
+        };
+        assert_eq!(dropped_before_restart(10), Some(10));
+        assert_eq!(dropped_before_restart(3), Some(3));
+        assert_eq!(dropped_before_restart(0), None, "off: it stands for good");
     }
 }
