@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use re_log_encoding::DecoderApp;
+
+use crate::rerun;
 use rerun::log::{Chunk, LogMsg};
 
 use crate::recorder::VizError;

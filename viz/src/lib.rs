@@ -10,6 +10,7 @@
 
 pub mod inspect;
 pub mod recorder;
+mod rerun;
 pub mod scene;
 
 pub use recorder::{

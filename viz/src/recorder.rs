@@ -7,6 +7,8 @@ use std::time::Duration;
 use goji_core::line::NavLine;
 use goji_core::octagon::{ONE_PX, Octagon};
 use goji_core::{Detection, Mask};
+
+use crate::rerun;
 use rerun::RecordingStream;
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
