@@ -11,7 +11,7 @@ scripts/setup.sh
 
 # Clippy rides on the real builds: clippy-driver as the workspace wrapper lints every workspace
 # crate while compiling it, so no dependency is compiled a second time in check mode (what
-# `cargo clippy` does: 3.5-4.7 min of a run on this machine). The lint set is the same: cargo
+# `cargo clippy` does). The lint set is the same: cargo
 # passes [workspace.lints] either way, and -D warnings comes in through CLIPPY_ARGS. Exported for
 # every cargo below, so the builds agree and none rebuilds another's output (the firmware test
 # runs cargo in firmware-example/ too).

@@ -242,13 +242,13 @@ pub struct ControlParams {
     /// robot restarted on a few wrong frames: gaps seed 1 at 0.3 m/s took four confident frames
     /// 11° off beside a gap (0.12 m of driving) as a moved line and stopped 8 m short.
     pub gate_reset_distance: f32,
-    /// Wholly dropped measurements after which a robot that has stopped for want of a line
-    /// restarts the estimate from the new points, without the driving `gate_reset_distance`
-    /// asks for and while the far end is open too (0 = never). A standing robot drives no
-    /// distance and was never restarted: curved seed 4 at 1 m/s stopped 1.5 m before the row's
-    /// end, its frames showing the right edge where it was (the estimate 5–8 cm off it) for as
-    /// long as the run lasted. A standing robot's frames all see one view, so this asks for a
-    /// second of them rather than for agreement.
+    /// Consecutive wholly dropped measurements after which a robot that has stopped for want of
+    /// a line restarts the estimate from the new points, without the driving
+    /// `gate_reset_distance` asks for and while the far end is open too (0 = never). A standing
+    /// robot drives no distance and was never restarted: curved seed 4 at 1 m/s stopped 1.5 m
+    /// before the row's end, its frames showing the right edge where it was (the estimate 5–8 cm
+    /// off it) for as long as the run lasted. A standing robot's frames all see one view, so the
+    /// count is a wait (a second at 10 Hz), not agreement.
     pub parked_reset: u32,
     /// Distance from where the row-end cue fires to where the robot should stand (m): the cue
     /// fires when the last plants leave the wide view, about 0.7 m before the row's end.

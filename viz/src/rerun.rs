@@ -4,7 +4,7 @@
 //! `re_sdk_types`. The `rerun` umbrella crate re-exports exactly these, but also depends, whatever
 //! its features, on the viewer side (entity database, chunk store, the data-platform client and
 //! its TLS stack with the aws-lc and ring C builds): 53 crates of the Rerun build that a
-//! recording never runs, and the slowest of CI's compile. Below: the names of `rerun`'s prelude that goji-viz uses.
+//! recording never runs. Below: the names of `rerun`'s prelude that goji-viz uses.
 
 pub use re_sdk::*;
 pub use re_sdk_types::components::{Color, FillMode, ImageFormat, MediaType, TextLogLevel};
