@@ -169,13 +169,19 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             s.cross_track_max_m * 100.0,
             s.heading_rms_deg
         );
+        // NaN when no frame had both a confident line and a visible truth (a row shorter than
+        // the view: its end is in every frame).
+        let line_error = if s.line_error_px_mean.is_finite() {
+            format!("{:.1} px", s.line_error_px_mean)
+        } else {
+            "n/a (no confident frame)".to_string()
+        };
         println!(
-            "plant contacts {}, stops {}, detection rate {:.1} % of {} frames, line error {:.1} px",
+            "plant contacts {}, stops {}, detection rate {:.1} % of {} frames, line error {line_error}",
             s.contacts,
             s.stops,
             s.detection_rate * 100.0,
             s.frames,
-            s.line_error_px_mean
         );
         println!(
             "{:.1} s simulated in {:.1} s (real-time factor {:.2}; render {:.1} s, detect {:.1} s)",
