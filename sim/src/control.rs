@@ -334,7 +334,8 @@ pub struct ControlParams {
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
     /// of such frames 5–8 cm off took the robot to 5–6 cm in the first 6 m (seeds 7, 8, 10).
-    /// Off by default until both ten-seed sweeps have measured it (session 11 measured 1 m/s).
+    /// Off by default: at 1 m/s it lowers the straight rows' max (session 11), at 0.3 m/s it
+    /// is neutral and doubles one cloudy row's heading RMS (session 14, sim/README.md).
     pub start_ramp: f32,
 }
 
