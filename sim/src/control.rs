@@ -189,7 +189,9 @@ fn ramp(kappa: f32, reference: f32) -> f32 {
 pub struct ControlParams {
     /// Pure-pursuit look-ahead at 1 m/s (m); scaled by speed, clamped to `look_ahead_min`.
     pub look_ahead: f32,
-    /// Smallest look-ahead (m).
+    /// Smallest look-ahead (m). At 1.6 m (0.9 before session 14) the slow runs look as far as
+    /// the 1 m/s ones: at 0.3 m/s the worst heading RMS fell from 0.95–2.05° to 0.77–1.27°,
+    /// the seed-mean cross-track rose by about 0.1 cm; 1 m/s rows drive as before.
     pub look_ahead_min: f32,
     /// Ground points captured within this much driving (m) make the row estimate, on a row
     /// bending at `curvature_ref` or more.
@@ -346,7 +348,7 @@ impl Default for ControlParams {
     fn default() -> Self {
         ControlParams {
             look_ahead: 1.6,
-            look_ahead_min: 0.9,
+            look_ahead_min: 1.6,
             window: 4.0,
             sigma_near: 0.05,
             sigma_per_m: 0.03,
