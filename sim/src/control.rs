@@ -191,7 +191,8 @@ pub struct ControlParams {
     pub look_ahead: f32,
     /// Smallest look-ahead (m). At 1.6 m (0.9 before session 14) the slow runs look as far as
     /// the 1 m/s ones: at 0.3 m/s the worst heading RMS fell from 0.95–2.05° to 0.77–1.27°,
-    /// the seed-mean cross-track rose by about 0.1 cm; 1 m/s rows drive as before.
+    /// the seed-mean cross-track rose by about 0.1 cm; 1 m/s rows drive as before, but one
+    /// slowed fault run (fault-gap seed 1) now stops safely after its gap instead of finishing.
     pub look_ahead_min: f32,
     /// Ground points captured within this much driving (m) make the row estimate, on a row
     /// bending at `curvature_ref` or more.
