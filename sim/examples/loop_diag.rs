@@ -28,6 +28,7 @@ struct Diag {
 
 impl LoopObserver for Diag {
     fn on_start(&mut self, garden: &goji_sim::garden::Garden, _cfg: &LoopConfig) {
+        println!("row {:?}", garden.spec.curve);
         let n = (garden.spec.row_length * 10.0) as usize + 1;
         self.free_offset = (0..n)
             .map(|i| {
@@ -107,7 +108,10 @@ impl LoopObserver for Diag {
                 r.detection.octagon.x.map(|v| v / 64),
             );
             println!(
-                "      truth cols {:?} detected {:?}",
+                "      cmd κ {:+.4}/m est {:?} held {:?} truth cols {:?} detected {:?}",
+                s.command.yaw_rate / s.command.speed.max(1e-3),
+                s.curvature.map(|k| (k * 1e4).round() / 1e4),
+                s.held_curvature.map(|k| (k * 1e4).round() / 1e4),
                 r.truth
                     .iter()
                     .map(|p| p.col.round() as i32)

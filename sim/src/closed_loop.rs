@@ -122,6 +122,10 @@ pub struct StepRecord {
     pub heading_error: f32,
     /// Gate state.
     pub gate: Gate,
+    /// The controller's row estimate's curvature (1/m, + = bends left), once it has one.
+    pub curvature: Option<f32>,
+    /// The curvature it holds while the row's far end is open (1/m).
+    pub held_curvature: Option<f32>,
 }
 
 /// One camera frame, for recorders.
@@ -547,6 +551,8 @@ pub fn run(
             cross_track: ct,
             heading_error: he,
             gate,
+            curvature: controller.curvature(),
+            held_curvature: controller.frozen_curvature(),
         });
 
         if gate == Gate::RowEnd && after.speed.abs() < 0.02 {

@@ -333,6 +333,14 @@ pub struct ControlParams {
     /// see a corridor among the open ones; released by each, the hold flickered on and off, and
     /// on curved seed 6 the estimate restarted from a bad frame 2 m before the end.
     pub far_open_release: f32,
+    /// Driving (m) after the far-open cue over which the estimate, on a bend, is the one from
+    /// `far_open_lookback` before the cue and no frame changes it (0 = frames keep refining it
+    /// inside `far_open_gate`). Frames that would have been used still keep the gate tracking.
+    /// There the frames see the last shrubs and the headland, and the few that pass the gate
+    /// turned the estimate: on curved seeds 4–6 at 1 m/s it came 2–2.5° off the row and the
+    /// robot ran 10–16 cm wide over the last 3 m. A bend is one the estimate has shown over
+    /// all the remembered path (4 m), at half of `curvature_ref` or more, and the robot drove.
+    pub far_open_blind: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
@@ -387,6 +395,7 @@ impl Default for ControlParams {
             far_open_sigma: 0.002,
             far_open_gate: 0.05,
             far_open_release: 0.5,
+            far_open_blind: 5.0,
             start_ramp: 0.0,
         }
     }
@@ -394,7 +403,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 40] = [
+    pub const NAMES: [&'static str; 41] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -434,6 +443,7 @@ impl ControlParams {
         "far_open_sigma",
         "far_open_gate",
         "far_open_release",
+        "far_open_blind",
         "start_ramp",
     ];
 
@@ -478,6 +488,7 @@ impl ControlParams {
             "far_open_sigma" => &mut self.far_open_sigma,
             "far_open_gate" => &mut self.far_open_gate,
             "far_open_release" => &mut self.far_open_release,
+            "far_open_blind" => &mut self.far_open_blind,
             "start_ramp" => &mut self.start_ramp,
             "gate_reset" | "parked_reset" => {
                 let (what, count) = if name == "gate_reset" {
@@ -601,6 +612,7 @@ impl ControlParams {
         check_range("control.far_open_sigma", self.far_open_sigma, 1e-5, 1.0)?;
         check_range("control.far_open_gate", self.far_open_gate, 0.0, 1.0)?;
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
+        check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range(
             "control.gate_reset_distance",
@@ -816,16 +828,18 @@ pub struct Controller {
     emptying: bool,
     /// Running mean of the plant share over frames while the far end was not open.
     share_mean: Option<f32>,
-    /// (distance, yaw, the estimate's curvature) every quarter metre over the last few metres:
-    /// the curvature the robot has been driving, a check on the estimate's own, and what the
+    /// (distance, yaw, the estimate) every quarter metre over the last few metres: the
+    /// curvature the robot has been driving, a check on the estimate's own, and what the
     /// estimate said before the far end opened.
-    path: VecDeque<(f32, f32, Option<f32>)>,
+    path: VecDeque<(f32, f32, Option<RowFit>)>,
     /// The row's curvature (1/m) held while the far end is open (see
     /// [`ControlParams::far_open_factor`]).
     frozen_kappa: Option<f32>,
     /// Odometry distance from which the far end has looked corridor-wide again (on the path's
     /// quarter-metre steps, which is fine enough for `far_open_release`).
     narrow_since: Option<f32>,
+    /// Odometry distance up to which frames leave the estimate alone (`far_open_blind`).
+    blind_until: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
     chord: ChordBias,
     /// Odometry distance of the first estimate (for `start_ramp`).
@@ -852,6 +866,7 @@ impl Controller {
             path: VecDeque::new(),
             frozen_kappa: None,
             narrow_since: None,
+            blind_until: None,
             chord: ChordBias::default(),
             started: None,
             params,
@@ -1006,17 +1021,34 @@ impl Controller {
             self.narrow_since = None;
         } else if here - *self.narrow_since.get_or_insert(here) >= p.far_open_release || parked {
             self.frozen_kappa = None;
+            self.blind_until = None;
         }
         if open && self.frozen_kappa.is_none() {
             let before = here - p.far_open_lookback;
-            self.frozen_kappa = self
+            let earlier = self
                 .path
                 .iter()
                 .rev()
                 .find(|e| e.0 <= before)
                 .or(self.path.front())
-                .and_then(|e| e.2)
-                .or(self.curvature());
+                .and_then(|e| e.2);
+            self.frozen_kappa = earlier.map(|f| 2.0 * f.c).or(self.curvature());
+            let kappa = self.frozen_kappa.unwrap_or(0.0);
+            // A bend the estimate has shown over all the path remembered, not one spell of it
+            // (on straight rows beside gaps and on bumps it bent to 0.008–0.012 1/m for a
+            // metre, and holding that took gaps seed 2 and bumpy seed 2 at 0.3 m/s 15 cm off),
+            // and one the robot has driven (with the camera knocked 4° the estimate bent the
+            // same way all along a straight row: fault-knock seed 2 ran 33 cm off, 1 contact).
+            let bent = self.path.iter().all(|e| {
+                e.2.is_some_and(|f| 2.0 * f.c * kappa.signum() >= 0.5 * p.curvature_ref)
+            }) && self.path_turn() * kappa.signum() >= 0.5 * p.curvature_ref;
+            if p.far_open_blind > 0.0
+                && bent
+                && let Some(f) = earlier
+            {
+                self.fit = Some(f);
+                self.blind_until = Some(here + p.far_open_blind);
+            }
         }
     }
 
@@ -1044,7 +1076,8 @@ impl Controller {
     /// away, which no single frame can. Points far off the current estimate are dropped (the
     /// innovation gate); when a whole frame is dropped `gate_reset` times running over at least
     /// `gate_reset_distance` of driving (or `parked_reset` times once stopped), the estimate
-    /// restarts from the new points. Returns false when the gate dropped the whole frame.
+    /// restarts from the new points. For `far_open_blind` after the far-open cue on a bend a
+    /// frame only keeps the gate tracking. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
         let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
@@ -1072,6 +1105,12 @@ impl Controller {
         let norm = (1.0 + g.slope * g.slope).sqrt();
         let across = (-g.slope / norm, 1.0 / norm);
         if self.gate == Gate::RowEnd {
+            return true;
+        }
+        // Past the far-open cue on a bend: the frame says the row is still there, no more.
+        if self.fit.is_some() && self.blind_until.is_some_and(|d| now.distance <= d) {
+            self.last_good = now.distance;
+            self.gate = Gate::Tracking;
             return true;
         }
         let p = &self.params;
@@ -1200,8 +1239,7 @@ impl Controller {
             .back()
             .is_none_or(|&(d, _, _)| now.distance - d >= PATH_STEP)
         {
-            let kappa = self.curvature();
-            self.path.push_back((now.distance, now.yaw, kappa));
+            self.path.push_back((now.distance, now.yaw, self.fit));
             while self
                 .path
                 .front()
@@ -1677,56 +1715,58 @@ mod tests {
         seen(Odometry::default(), &|_| 0.0, [0.0, 0.0])
     }
 
-    /// The far end opens 10 m into a 50 m arc, and from there every frame sees the row as the
-    /// straight tangent at the robot (the last shrubs and the headland). Holding the curvature
-    /// from before the cue keeps the robot on the arc; following those frames does not.
-    #[test]
-    fn an_open_far_end_holds_the_curvature() {
+    /// Drives 14 m of a 50 m arc whose far end opens 10 m in; from there every frame sees the
+    /// row as the straight tangent at the robot (the last shrubs and the headland), turned by
+    /// `turn` (rad) about the robot. The worst distance from the row after the cue, and the
+    /// curvature the cue held.
+    fn past_the_cue(p: ControlParams, turn: f32) -> (f32, Option<f32>) {
         let r = 50.0f32;
         let row = arc(r);
         let slope = move |x: f32| x / (r * r - x * x).max(1e-6).sqrt();
-        let run = |factor: f32| {
-            let p = ControlParams {
-                far_open_factor: factor,
-                ..ControlParams::default()
-            };
-            let mut c = Controller::new(p, 1.0).unwrap();
-            let mut o = Odometry::default();
-            let (dt, mut worst, mut frozen) = (0.01, 0.0f32, None);
-            for k in 0..1400 {
-                let open = o.distance > 10.0;
-                if k % 10 == 0 {
-                    c.observe_far_width(Some(if open { 4.0 } else { 1.2 }));
-                    let x0 = o.x;
-                    let tangent = move |x: f32| row(x0) + slope(x0) * (x - x0);
-                    let g = if open {
-                        seen(o, &tangent, [0.0; 2])
-                    } else {
-                        seen(o, &row, [0.0; 2])
-                    };
-                    c.observe(Measurement::Line(g), o, o);
-                    frozen = frozen.or(c.frozen_curvature());
-                }
-                let cmd = c.command(o);
-                o.yaw += cmd.yaw_rate * dt;
-                o.x += cmd.speed * o.yaw.cos() * dt;
-                o.y += cmd.speed * o.yaw.sin() * dt;
-                o.distance += cmd.speed * dt;
-                if open {
-                    worst = worst.max((o.y - row(o.x)).abs());
-                }
+        let mut c = Controller::new(p, 1.0).unwrap();
+        let mut o = Odometry::default();
+        let (dt, mut worst, mut frozen) = (0.01, 0.0f32, None);
+        for k in 0..1400 {
+            let open = o.distance > 10.0;
+            if k % 10 == 0 {
+                c.observe_far_width(Some(if open { 4.0 } else { 1.2 }));
+                let (x0, y0) = (o.x, row(o.x));
+                let turned = (slope(x0).atan() + turn).tan();
+                let tangent = move |x: f32| y0 + turned * (x - x0);
+                let g = if open {
+                    seen(o, &tangent, [0.0; 2])
+                } else {
+                    seen(o, &row, [0.0; 2])
+                };
+                c.observe(Measurement::Line(g), o, o);
+                frozen = frozen.or(c.frozen_curvature());
             }
-            (worst, frozen)
+            let cmd = c.command(o);
+            o.yaw += cmd.yaw_rate * dt;
+            o.x += cmd.speed * o.yaw.cos() * dt;
+            o.y += cmd.speed * o.yaw.sin() * dt;
+            o.distance += cmd.speed * dt;
+            if open {
+                worst = worst.max((o.y - row(o.x)).abs());
+            }
+        }
+        (worst, frozen)
+    }
+
+    /// Holding the curvature from before the cue keeps the robot on the arc; following the
+    /// tangent frames does not.
+    #[test]
+    fn an_open_far_end_holds_the_curvature() {
+        let with = |far_open_factor: f32, far_open_blind: f32| ControlParams {
+            far_open_factor,
+            far_open_blind,
+            ..ControlParams::default()
         };
-        let (followed, none) = run(0.0);
-        let (held, frozen) = run(1.5);
+        let (followed, none) = past_the_cue(with(0.0, 0.0), 0.0);
+        let (held, frozen) = past_the_cue(with(1.5, 0.0), 0.0);
         assert_eq!(none, None, "factor 0 never freezes");
         let k = frozen.expect("the cue froze the curvature");
-        assert!(
-            (k - 1.0 / r).abs() < 0.004,
-            "frozen at {k} 1/m, row {}",
-            1.0 / r
-        );
+        assert!((k - 0.02).abs() < 0.004, "frozen at {k} 1/m, row 0.02");
         assert!(
             followed > 0.04,
             "the tangent frames should matter: {followed} m"
@@ -1736,6 +1776,29 @@ mod tests {
             "{held} m held vs {followed} m followed"
         );
         assert!(held < 0.03, "held {held} m");
+    }
+
+    /// Frames past the cue that are also turned 3° out of the bend: their near points pass the
+    /// tight gate and turn a refined estimate with them (5.5 cm off); the estimate from before
+    /// the cue stays on the arc (0.6 cm).
+    #[test]
+    fn on_a_bend_the_estimate_from_before_the_cue_is_kept() {
+        let turn = -3f32.to_radians();
+        let refined = past_the_cue(
+            ControlParams {
+                far_open_blind: 0.0,
+                ..ControlParams::default()
+            },
+            turn,
+        )
+        .0;
+        let kept = past_the_cue(ControlParams::default(), turn).0;
+        assert!(
+            refined > 0.04,
+            "the turned frames should matter: {refined} m"
+        );
+        assert!(kept < 0.5 * refined, "{kept} m kept vs {refined} m refined");
+        assert!(kept < 0.015, "kept {kept} m");
     }
 
     /// A row bending left on a circle of radius `r` from the origin along x: its y at x.
