@@ -1801,6 +1801,45 @@ mod tests {
         assert!(kept < 0.015, "kept {kept} m");
     }
 
+    /// The estimate bends 1/50 m all along, but only one robot drives the bend: the other's
+    /// odometry runs straight (a knocked camera shows such a phantom bend). At the far-open cue
+    /// only the first keeps its estimate and takes a frame 30 cm off as "the row is there"; the
+    /// second's tight gate drops that frame.
+    #[test]
+    fn only_a_bend_the_robot_drives_keeps_the_estimate_at_the_cue() {
+        let r = 50.0f32;
+        let row = arc(r);
+        let cue_takes_a_shifted_frame = |on_the_arc: bool| {
+            let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+            let pose = |s: f32| {
+                if on_the_arc {
+                    Odometry {
+                        x: r * (s / r).sin(),
+                        y: r * (1.0 - (s / r).cos()),
+                        yaw: s / r,
+                        distance: s,
+                    }
+                } else {
+                    along(s)
+                }
+            };
+            for k in 0..=80 {
+                let o = pose(k as f32 * 0.1);
+                c.observe_far_width(Some(1.2));
+                c.observe(Measurement::Line(seen(o, &row, [0.0; 2])), o, o);
+                c.command(o);
+            }
+            let k = c.curvature().unwrap();
+            assert!((k - 1.0 / r).abs() < 0.005, "estimate bends {k} 1/m");
+            c.observe_far_width(Some(4.0));
+            let o = pose(8.1);
+            let shifted = move |x: f32| row(x) + 0.3;
+            c.observe(Measurement::Line(seen(o, &shifted, [0.0; 2])), o, o)
+        };
+        assert!(cue_takes_a_shifted_frame(true), "a driven bend is kept");
+        assert!(!cue_takes_a_shifted_frame(false), "a phantom bend is not");
+    }
+
     /// A row bending left on a circle of radius `r` from the origin along x: its y at x.
     fn arc(r: f32) -> impl Fn(f32) -> f32 + Copy {
         move |x| r - (r * r - x * x).max(0.0).sqrt()
