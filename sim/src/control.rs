@@ -725,6 +725,11 @@ impl RowFit {
         self.a + self.b * x + self.c * x * x
     }
 
+    /// Curvature (1/m, + = bends left).
+    fn curvature(&self) -> f32 {
+        2.0 * self.c
+    }
+
     /// Lateral residual of an odometry-frame point against the curve (m, + = left of it).
     fn residual(&self, p: (f32, f32)) -> f32 {
         let (x, y) = self.at.local(p);
@@ -1032,16 +1037,19 @@ impl Controller {
                 .find(|e| e.0 <= before)
                 .or(self.path.front())
                 .and_then(|e| e.2);
-            self.frozen_kappa = earlier.map(|f| 2.0 * f.c).or(self.curvature());
+            self.frozen_kappa = earlier.map(|f| f.curvature()).or(self.curvature());
             let kappa = self.frozen_kappa.unwrap_or(0.0);
             // A bend the estimate has shown over all the path remembered, not one spell of it
             // (on straight rows beside gaps and on bumps it bent to 0.008–0.012 1/m for a
             // metre, and holding that took gaps seed 2 and bumpy seed 2 at 0.3 m/s 15 cm off),
             // and one the robot has driven (with the camera knocked 4° the estimate bent the
             // same way all along a straight row: fault-knock seed 2 ran 33 cm off, 1 contact).
-            let bent = self.path.iter().all(|e| {
-                e.2.is_some_and(|f| 2.0 * f.c * kappa.signum() >= 0.5 * p.curvature_ref)
-            }) && self.path_turn() * kappa.signum() >= 0.5 * p.curvature_ref;
+            let bends = |k: f32| k * kappa.signum() >= 0.5 * p.curvature_ref;
+            let bent = self
+                .path
+                .iter()
+                .all(|e| e.2.is_some_and(|f| bends(f.curvature())))
+                && bends(self.path_turn());
             if p.far_open_blind > 0.0
                 && bent
                 && let Some(f) = earlier
@@ -1064,7 +1072,7 @@ impl Controller {
 
     /// The estimate's curvature (1/m, + = bends left).
     pub fn curvature(&self) -> Option<f32> {
-        self.fit.map(|f| 2.0 * f.c)
+        self.fit.map(|f| f.curvature())
     }
 
     /// Takes one measurement captured at odometry pose `at`, arriving when the robot is at `now`.
@@ -1107,8 +1115,9 @@ impl Controller {
         if self.gate == Gate::RowEnd {
             return true;
         }
-        // Past the far-open cue on a bend: the frame says the row is still there, no more.
-        if self.fit.is_some() && self.blind_until.is_some_and(|d| now.distance <= d) {
+        // Past the far-open cue on a bend (set only with the estimate it keeps): the frame says
+        // the row is still there, no more.
+        if self.blind_until.is_some_and(|d| now.distance <= d) {
             self.last_good = now.distance;
             self.gate = Gate::Tracking;
             return true;
