@@ -210,6 +210,18 @@ pub struct ControlParams {
     /// the tuning moves to `window`, `sigma_near` and `sigma_per_m` as the estimated curvature
     /// grows to `curvature_ref`.
     pub straight_window: f32,
+    /// `straight_window` where the path driven is straight as well as the estimate: the crowns'
+    /// error averages out over more of them (a perfect free-corridor follower: 6.1 cm max off the
+    /// midline over 8 m, 2.9 cm over 16 m, `examples/free_bound.rs`). Only there, because a
+    /// bend's first estimates look straight, and a long straight-tuned window of a bend's chords
+    /// kept them so (curved rows at `straight_window` 16: 21 cm max, 3 stops). Equal to
+    /// `straight_window` = off. At 16 m (session 16, ten seeds, 30 m rows) 1 m/s heading RMS
+    /// worst fell 0.73–0.88° → 0.69–0.80° on the straight-type presets, curved max 15.2 →
+    /// 9.3 cm; 0.3 m/s about neutral, gaps 11.2 → 9.4 cm max.
+    pub long_window: f32,
+    /// Turn of the path driven (1/m, over the remembered path) at and above which
+    /// `long_window` no longer applies; linear from there to none at 0.
+    pub long_turn: f32,
     /// `sigma_near` on a straight row (m).
     pub straight_sigma_near: f32,
     /// `sigma_per_m` on a straight row (m/m).
@@ -362,6 +374,8 @@ impl Default for ControlParams {
             sigma_near: 0.05,
             sigma_per_m: 0.03,
             straight_window: 8.0,
+            long_window: 16.0,
+            long_turn: 0.01,
             straight_sigma_near: 0.10,
             straight_sigma_per_m: 0.01,
             curvature_ref: 0.0125,
@@ -403,13 +417,15 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 41] = [
+    pub const NAMES: [&'static str; 43] = [
         "look_ahead",
         "look_ahead_min",
         "window",
         "sigma_near",
         "sigma_per_m",
         "straight_window",
+        "long_window",
+        "long_turn",
         "straight_sigma_near",
         "straight_sigma_per_m",
         "curvature_ref",
@@ -457,6 +473,8 @@ impl ControlParams {
             "sigma_near" => &mut self.sigma_near,
             "sigma_per_m" => &mut self.sigma_per_m,
             "straight_window" => &mut self.straight_window,
+            "long_window" => &mut self.long_window,
+            "long_turn" => &mut self.long_turn,
             "straight_sigma_near" => &mut self.straight_sigma_near,
             "straight_sigma_per_m" => &mut self.straight_sigma_per_m,
             "curvature_ref" => &mut self.curvature_ref,
@@ -532,6 +550,13 @@ impl ControlParams {
         )
     }
 
+    /// Window (m) added to [`ControlParams::at_curvature`]'s where neither the estimate
+    /// (`kappa`) nor the path driven (`turn`, 1/m) bends: up to `long_window`.
+    pub fn long_extra(&self, kappa: f32, turn: f32) -> f32 {
+        let calm = (1.0 - self.bend(kappa)) * (1.0 - ramp(turn, self.long_turn));
+        (self.long_window - self.straight_window).max(0.0) * calm
+    }
+
     /// How bent a row of estimated curvature `kappa` counts: 0 straight … 1 at and above
     /// `curvature_ref` (and for a non-finite estimate).
     pub fn bend(&self, kappa: f32) -> f32 {
@@ -552,6 +577,8 @@ impl ControlParams {
         check_range("control.sigma_near", self.sigma_near, 0.001, 1.0)?;
         check_range("control.sigma_per_m", self.sigma_per_m, 0.0, 1.0)?;
         check_range("control.straight_window", self.straight_window, 0.1, 50.0)?;
+        check_range("control.long_window", self.long_window, 0.1, 50.0)?;
+        check_range("control.long_turn", self.long_turn, 1e-4, 1.0)?;
         check_range(
             "control.straight_sigma_near",
             self.straight_sigma_near,
@@ -1125,6 +1152,7 @@ impl Controller {
         let p = &self.params;
         let kappa = self.frozen_kappa.or(self.curvature()).unwrap_or(0.0);
         let (window, sigma_near, sigma_per_m) = p.at_curvature(kappa);
+        let window = window + p.long_extra(kappa, self.path_turn());
         // The chord bias at the curvature the robot has been driving, not the estimate's: the
         // correction moves the far points along the bend, so at the estimate's own curvature it
         // feeds back into the next estimate (curved seeds 1–5 at 1 m/s: heading RMS up to 2.7°,
@@ -1398,6 +1426,48 @@ mod tests {
             (half.2 - 0.5 * (straight.2 + bent.2)).abs() < 1e-6,
             "{half:?}"
         );
+    }
+
+    #[test]
+    fn the_long_window_needs_a_straight_estimate_and_a_straight_path() {
+        let mut p = ControlParams::default();
+        p.set("long_window", 16.0).unwrap();
+        let extra = p.long_window - p.straight_window;
+        assert_eq!(p.long_extra(0.0, 0.0), extra);
+        // Either bending takes it away, whichever way it bends.
+        assert_eq!(p.long_extra(p.curvature_ref, 0.0), 0.0);
+        assert_eq!(p.long_extra(0.0, -p.long_turn), 0.0);
+        assert_eq!(p.long_extra(0.0, f32::NAN), 0.0);
+        assert!((p.long_extra(0.0, 0.5 * p.long_turn) - 0.5 * extra).abs() < 1e-5);
+        // Not longer than the straight window: no extra, never less.
+        p.set("long_window", 4.0).unwrap();
+        assert_eq!(p.long_extra(0.0, 0.0), 0.0);
+    }
+
+    /// Where the oldest point the estimate keeps was seen, after 20 m of frames every 0.1 m
+    /// along the x axis of a straight row.
+    fn oldest_kept(p: ControlParams) -> f32 {
+        let mut c = Controller::new(p, 1.0).unwrap();
+        for k in 0..=200 {
+            let o = along(k as f32 * 0.1);
+            c.observe(Measurement::Line(seen(o, &|_| 0.0, [0.0; 2])), o, o);
+            c.command(o);
+        }
+        c.points.iter().map(|q| q.seen_at).fold(f32::MAX, f32::min)
+    }
+
+    #[test]
+    fn a_straight_row_driven_straight_keeps_the_long_window() {
+        let p = ControlParams::default();
+        let at = |long_window: f32| oldest_kept(ControlParams { long_window, ..p });
+        let short = 20.0 - p.straight_window;
+        assert!(
+            (at(p.straight_window) - short).abs() < 0.15,
+            "{}",
+            at(p.straight_window)
+        );
+        let kept = at(p.straight_window + 8.0);
+        assert!((kept - (short - 8.0)).abs() < 0.15, "{kept}");
     }
 
     #[test]

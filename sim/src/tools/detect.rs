@@ -80,8 +80,8 @@ fn segment(img: &mut image::RgbImage, a: (f64, f64), b: (f64, f64), half: i64, c
     }
 }
 
-/// The overlay: plant pixels (net + Otsu) tinted magenta, the octagon in yellow, the navigation
-/// line in red when confident, grey when not.
+/// The overlay: plant pixels (net + Otsu) tinted magenta, the octagon in yellow, the corridor's
+/// edge lines in blue, the navigation line in red when confident, grey when not.
 pub fn overlay(rgb: &Rgb, plant: &Mask, d: &Detection) -> image::RgbImage {
     let mut img = image::RgbImage::from_fn(rgb.width as u32, rgb.height as u32, |x, y| {
         let i = (y as usize * rgb.width + x as usize) * 3;
@@ -112,6 +112,14 @@ pub fn overlay(rgb: &Rgb, plant: &Mask, d: &Detection) -> image::RgbImage {
     ];
     for k in 0..8 {
         segment(&mut img, v[k], v[(k + 1) % 8], 0, [255, 230, 0]);
+    }
+    // The corridor's two edge lines, which the default navigation line is the mean of.
+    for side in d.sides.iter().flatten() {
+        for k in 0..3 {
+            let a = (q(side.cols_q6[k]), r[k]);
+            let b = (q(side.cols_q6[k + 1]), r[k + 1]);
+            segment(&mut img, a, b, 0, [40, 140, 255]);
+        }
     }
     let colour = if d.is_confident() {
         [230, 20, 20]
