@@ -1152,14 +1152,15 @@ impl Controller {
         let p = &self.params;
         let kappa = self.frozen_kappa.or(self.curvature()).unwrap_or(0.0);
         let (window, sigma_near, sigma_per_m) = p.at_curvature(kappa);
-        let window = window + p.long_extra(kappa, self.path_turn());
+        let turn = self.path_turn();
+        let window = window + p.long_extra(kappa, turn);
         // The chord bias at the curvature the robot has been driving, not the estimate's: the
         // correction moves the far points along the bend, so at the estimate's own curvature it
         // feeds back into the next estimate (curved seeds 1–5 at 1 m/s: heading RMS up to 2.7°,
         // one stop). Scaled by how bent the estimate says the row is, because on a straight row
         // the path's curvature is the robot's own weave (a few cm over 7–8 m is 0.01 1/m), which
         // the correction would amplify (straight seeds 1–3: 1.8–2.1 cm mean became 1.7–2.6).
-        let chord_kappa = self.path_turn() * p.chord_bend(kappa);
+        let chord_kappa = turn * p.chord_bend(kappa);
         let capture = Frame2::of(at);
         let mut fresh = [None; 4];
         for ((slot, &(x, y)), &clip) in fresh
@@ -1461,11 +1462,8 @@ mod tests {
         let p = ControlParams::default();
         let at = |long_window: f32| oldest_kept(ControlParams { long_window, ..p });
         let short = 20.0 - p.straight_window;
-        assert!(
-            (at(p.straight_window) - short).abs() < 0.15,
-            "{}",
-            at(p.straight_window)
-        );
+        let kept = at(p.straight_window);
+        assert!((kept - short).abs() < 0.15, "{kept}");
         let kept = at(p.straight_window + 8.0);
         assert!((kept - (short - 8.0)).abs() < 0.15, "{kept}");
     }

@@ -3,6 +3,7 @@
 
 use super::ToolError;
 use super::images::{Rgb, load_rgb};
+use goji_core::line::NavLine;
 use goji_core::octagon::ONE_PX;
 use goji_core::rng::SplitMix64;
 use goji_core::weights::Weights;
@@ -115,23 +116,28 @@ pub fn overlay(rgb: &Rgb, plant: &Mask, d: &Detection) -> image::RgbImage {
     }
     // The corridor's two edge lines, which the default navigation line is the mean of.
     for side in d.sides.iter().flatten() {
-        for k in 0..3 {
-            let a = (q(side.cols_q6[k]), r[k]);
-            let b = (q(side.cols_q6[k + 1]), r[k + 1]);
-            segment(&mut img, a, b, 0, [40, 140, 255]);
-        }
+        polyline(&mut img, side, 0, [40, 140, 255]);
     }
     let colour = if d.is_confident() {
         [230, 20, 20]
     } else {
         [160, 160, 160]
     };
-    for k in 0..3 {
-        let a = (q(d.line.cols_q6[k]), r[k]);
-        let b = (q(d.line.cols_q6[k + 1]), r[k + 1]);
-        segment(&mut img, a, b, 1, colour);
-    }
+    polyline(&mut img, &d.line, 1, colour);
     img
+}
+
+/// A line's three segments between its four vertex rows.
+fn polyline(img: &mut image::RgbImage, line: &NavLine, half: i64, c: [u8; 3]) {
+    let p = |k: usize| {
+        (
+            f64::from(line.cols_q6[k]) / f64::from(ONE_PX),
+            f64::from(line.rows[k]),
+        )
+    };
+    for k in 0..3 {
+        segment(img, p(k), p(k + 1), half, c);
+    }
 }
 
 /// The result of one image.
