@@ -4,7 +4,7 @@
 # 1. Renders the simulator's paper split: 120 labelled frames, 30 per lighting category
 #    (1 low sun, 2 bright, 3 dappled shadows, 4 cloudy), growth stage drawn per frame
 #    (green, light green, yellow-green, mixed); frames 1-100 train, 101-120 test (split.json).
-# 2. Trains the 27-27-1 net on 2000 class-balanced pixels of each training frame, 30 epochs
+# 2. Trains the 27-27-1 net on 4000 class-balanced pixels of each training frame, 40 epochs
 #    of per-sample SGD (learning rate 0.02, momentum 0.9, seed 1), single-threaded, then
 #    quantises it and writes the blob (atomically) and the loss curve beside it.
 # 3. Prints the blob's SHA-256 and the float vs fixed-point precision on the test frames.

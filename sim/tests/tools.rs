@@ -118,6 +118,36 @@ fn same_seed_same_weights_other_seed_other_weights() {
 }
 
 #[test]
+fn augmentation_adds_changed_copies_and_leaves_the_originals_sampled_as_before() {
+    let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
+    let plain = TrainOptions {
+        pixels_per_image: 200,
+        ..TrainOptions::default()
+    };
+    let aug = TrainOptions {
+        augment: 2,
+        ..plain
+    };
+    let a = sample_frames(&frames, &plain).unwrap();
+    let b = sample_frames(&frames, &aug).unwrap();
+    assert_eq!(a.len(), 4 * 200);
+    assert_eq!(b.len(), 4 * 3 * 200);
+    // The first frame's own pixels come first and from the same generator state.
+    assert_eq!(a[..200], b[..200]);
+    // Its two copies are the frame changed: same labels per class, other colours.
+    assert_eq!(b[200..400].iter().filter(|s| s.plant).count(), 100);
+    let differ = |x: &[_], y: &[_]| x.iter().zip(y).filter(|(p, q)| p != q).count();
+    assert!(differ(&b[..200], &b[200..400]) > 150);
+    assert!(differ(&b[200..400], &b[400..600]) > 150);
+    assert_eq!(b, sample_frames(&frames, &aug).unwrap(), "seeded");
+    let too_many = TrainOptions {
+        augment: 101,
+        ..plain
+    };
+    assert!(matches!(too_many.validate(), Err(ToolError::Option(_))));
+}
+
+#[test]
 fn quantisation_error_is_bounded() {
     let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
     let opts = small_opts();
@@ -325,6 +355,34 @@ fn eval_json_follows_the_schema() {
     let o = goji(&["eval", d, "--config", "both"]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("paper") && text.contains("default") && text.contains("median"));
+}
+
+#[test]
+fn eval_under_a_photometric_change_says_so_and_rejects_a_bad_spec() {
+    let d = dataset().to_str().unwrap();
+    let o = goji(&["eval", d, "--photometric", "gain=0.5,noise=4"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("photometric change gain=0.5,noise=4"),
+        "{text}"
+    );
+    let json = |spec: &str| {
+        let o = goji(&["eval", d, "--json", "--photometric", spec]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["mean"]["precision"]
+            .as_f64()
+            .unwrap()
+    };
+    let (same, dark) = (json("gain=1"), json("gain=0.3"));
+    let plain = goji(&["eval", d, "--json"]);
+    let plain: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert_eq!(same, plain["mean"]["precision"].as_f64().unwrap());
+    assert_ne!(same, dark, "a change that large must show in the precision");
+    let o = goji(&["eval", d, "--photometric", "hue=2"]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("hue=2") && e.contains("unknown name"), "{e}");
 }
 
 fn expect_dataset_error(dir: &Path, names: &str) {

@@ -1,8 +1,10 @@
 //! `goji eval DIR`: the paper's metrics and per-stage timings on a labelled dataset.
 
+use goji_sim::noise::Rng;
 use goji_sim::tools::ToolError;
-use goji_sim::tools::eval::{ConfigChoice, EvalReport, evaluate, load_weights};
+use goji_sim::tools::eval::{ConfigChoice, EvalReport, evaluate, frame_seed, load_weights};
 use goji_sim::tools::images::{Split, load_frames, select};
+use goji_sim::tools::photometric::Photometric;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -33,6 +35,11 @@ pub struct Args {
     /// half (stride 2, each sample fills its 2×2 block; a quarter of the work).
     #[arg(long, value_parser = ["full", "half"])]
     pub subsample: Option<String>,
+    /// Change every frame before detection, e.g. `gain=0.55` or `gamma=1.5,noise=10` (names:
+    /// gain, red, green, blue, gamma, contrast, saturation, noise): how the net holds up under
+    /// another camera's exposure and colours. Noise is seeded by --seed and the frame's name.
+    #[arg(long)]
+    pub photometric: Option<String>,
     /// Write each frame's confidence evidence and line errors here (CSV, last config), for
     /// re-fitting the confidence.
     #[arg(long)]
@@ -154,7 +161,14 @@ pub fn run(a: Args) -> Result<(), ToolError> {
     let choice: ConfigChoice = a.config.parse()?;
     let split: Split = a.split.parse()?;
     let weights = load_weights(a.weights.as_deref())?;
-    let frames = load_frames(&select(&a.dir, split)?)?;
+    let mut frames = load_frames(&select(&a.dir, split)?)?;
+    if let Some(spec) = &a.photometric {
+        let change = Photometric::parse(spec)?;
+        for f in &mut frames {
+            let mut rng = Rng::new(frame_seed(a.seed, &f.files.name));
+            f.rgb.data = change.apply(&f.rgb.data, &mut rng);
+        }
+    }
     let configs = choice.configs();
     let bar = ProgressBar::new((frames.len() * configs.len()) as u64);
     bar.set_style(
@@ -229,13 +243,16 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         println!("{text}");
     } else {
         println!(
-            "{} frames of {} ({}), weights {}",
+            "{} frames of {} ({}), weights {}{}",
             frames.len(),
             a.dir.display(),
             a.split,
             a.weights
                 .as_ref()
-                .map_or_else(|| "built-in".to_string(), |p| p.display().to_string())
+                .map_or_else(|| "built-in".to_string(), |p| p.display().to_string()),
+            a.photometric
+                .as_ref()
+                .map_or_else(String::new, |s| format!(", photometric change {s}"))
         );
         table(&reports);
         for (name, r) in &reports {

@@ -32,7 +32,11 @@ pub struct Args {
     /// Sample plant and soil pixels half and half per frame (`--balanced false`: uniformly).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub balanced: bool,
-    /// Seed of sampling, initial weights and shuffling.
+    /// Photometrically changed copies of each frame (exposure, white balance, gamma, contrast,
+    /// saturation, noise) sampled besides it, for a net that holds up under another camera.
+    #[arg(long, default_value_t = 0)]
+    pub augment: usize,
+    /// Seed of sampling, augmentation, initial weights and shuffling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Frames to train on: train (split.json's list; the default when it exists) or all.
@@ -51,6 +55,7 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         momentum: a.momentum,
         pixels_per_image: a.pixels_per_image,
         balanced: a.balanced,
+        augment: a.augment,
         seed: a.seed,
     };
     opts.validate()?;

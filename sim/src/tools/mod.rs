@@ -9,6 +9,7 @@ pub mod calibration;
 pub mod detect;
 pub mod eval;
 pub mod images;
+pub mod photometric;
 pub mod plot;
 pub mod train;
 

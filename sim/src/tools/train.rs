@@ -9,6 +9,7 @@
 
 use super::ToolError;
 use super::images::Labelled;
+use super::photometric::Photometric;
 use crate::noise::Rng;
 use goji_core::net::{Subsample, classify, neighbourhood, segment};
 use goji_core::otsu;
@@ -37,6 +38,9 @@ pub struct TrainOptions {
     pub pixels_per_image: usize,
     /// Draw half the pixels of each frame from its plant and half from its soil.
     pub balanced: bool,
+    /// Photometrically changed copies of each frame sampled besides the frame itself
+    /// ([`Photometric::draw`]; 0 = the frames as they are).
+    pub augment: usize,
     /// Seed of every random choice.
     pub seed: u64,
 }
@@ -49,6 +53,7 @@ impl Default for TrainOptions {
             momentum: 0.9,
             pixels_per_image: 2000,
             balanced: true,
+            augment: 0,
             seed: 1,
         }
     }
@@ -72,6 +77,9 @@ impl TrainOptions {
         }
         if self.pixels_per_image == 0 || self.pixels_per_image > 1_000_000 {
             return bad("--pixels-per-image must be in [1, 1000000]");
+        }
+        if self.augment > 100 {
+            return bad("--augment must be in [0, 100]");
         }
         Ok(())
     }
@@ -125,10 +133,13 @@ pub fn sample_frame(
     }
 }
 
-/// Samples every frame in order with one generator derived from `opts.seed`.
+/// Samples every frame in order with one generator derived from `opts.seed`, then each of its
+/// `opts.augment` changed copies (drawn from a second generator, so `augment = 0` samples exactly
+/// what it did before augmentation existed).
 pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sample>, ToolError> {
     let mut rng = Rng::new(opts.seed ^ 0x5341_4d50_4c45); // "SAMPLE"
-    let mut out = Vec::with_capacity(frames.len() * opts.pixels_per_image);
+    let mut aug = Rng::new(opts.seed ^ 0x0041_5547_4d45_4e54); // "AUGMENT"
+    let mut out = Vec::with_capacity(frames.len() * opts.pixels_per_image * (1 + opts.augment));
     for l in frames {
         let view = frame_view(l)?;
         sample_frame(
@@ -139,6 +150,20 @@ pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sam
             &mut rng,
             &mut out,
         );
+        for _ in 0..opts.augment {
+            let change = Photometric::draw(&mut aug);
+            let data = change.apply(&l.rgb.data, &mut aug);
+            let copy = FrameView::new(&data, l.rgb.width, l.rgb.height)
+                .map_err(|e| ToolError::core(&l.files.image, e))?;
+            sample_frame(
+                &copy,
+                &l.plant,
+                opts.pixels_per_image,
+                opts.balanced,
+                &mut rng,
+                &mut out,
+            );
+        }
     }
     Ok(out)
 }
