@@ -45,6 +45,8 @@ pub enum WeightsError {
     ReservedNotZero,
     /// A float weight cannot be quantised (NaN, infinite or too large).
     NotQuantisable,
+    /// A version-2 input mode this build does not know.
+    BadInputMode(u8),
 }
 
 impl From<WeightsError> for Error {
@@ -95,6 +97,12 @@ impl fmt::Display for WeightsError {
             WeightsError::ReservedNotZero => write!(f, "reserved header field is not zero"),
             WeightsError::NotQuantisable => {
                 write!(f, "a weight is NaN, infinite or too large to quantise")
+            }
+            WeightsError::BadInputMode(m) => {
+                write!(
+                    f,
+                    "unknown input mode {m} (0 = raw, 1 = exposure-normalised)"
+                )
             }
         }
     }

@@ -13,6 +13,7 @@ pub mod frame;
 pub mod mask;
 
 // Stage 1: segmentation.
+pub mod exposure;
 pub mod net;
 pub mod otsu;
 pub mod weights;

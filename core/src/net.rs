@@ -120,7 +120,9 @@ pub enum Subsample {
 }
 
 /// Grey plant-likelihood image, row-major: `width*height` bytes of `grey`
-/// written. `BufferTooSmall` if `grey` is shorter.
+/// written. `BufferTooSmall` if `grey` is shorter. A net trained on
+/// exposure-normalised frames runs with the frame's gain applied
+/// ([`crate::exposure`]).
 pub fn segment(
     weights: &Weights,
     frame: &FrameView,
@@ -132,6 +134,13 @@ pub fn segment(
     let grey = grey
         .get_mut(..needed)
         .ok_or(Error::BufferTooSmall { needed, got })?;
+    let exposed;
+    let weights = if weights.normalises_exposure() {
+        exposed = weights.exposed(crate::exposure::gain_q8(frame));
+        &exposed
+    } else {
+        weights
+    };
     let kernel = Kernel::new(weights);
     // The kernel each target runs; the others are tested on every host.
     #[cfg(target_arch = "arm")]
@@ -1020,6 +1029,55 @@ mod tests {
             std::println!("scale {scale}: |error| histogram {hist:?}");
             let worst = hist.iter().rposition(|&n| n > 0).unwrap_or(0);
             assert!(worst <= 1, "scale {scale}: {hist:?}");
+        }
+    }
+
+    /// An exposure-normalised net: `segment` applies the frame's gain (every
+    /// pixel equals `classify` with the scaled weights), and the scaled
+    /// fixed-point net stays within a level or two of the float net on scaled
+    /// inputs, for gains from ¼ to 4.
+    #[test]
+    fn an_exposure_net_runs_with_the_frames_gain() {
+        let mut rng = TestRng(31);
+        for (i, scale) in [0.5f32, 1.0, 2.0].into_iter().enumerate() {
+            let f = random_float_net(&mut rng, scale);
+            let w = Weights::quantise(&f)
+                .unwrap()
+                .with_exposure_normalised(true);
+            // Darker and darker frames: bytes in 0..=limit.
+            let limit = [255u64, 120, 40][i];
+            let (fw, fh) = (23, 7);
+            let data: Vec<u8> = (0..3 * fw * fh)
+                .map(|_| (rng.next_u64() % (limit + 1)) as u8)
+                .collect();
+            let frame = FrameView::new(&data, fw, fh).unwrap();
+            let gain = crate::exposure::gain_q8(&frame);
+            let scaled = w.exposed(gain);
+            let mut grey = vec![0u8; fw * fh];
+            segment(&w, &frame, Subsample::Full, &mut grey).unwrap();
+            for y in 0..fh {
+                for x in 0..fw {
+                    let n = neighbourhood(&frame, x, y);
+                    assert_eq!(grey[y * fw + x], classify(&scaled, &n), "({x}, {y})");
+                }
+            }
+            if limit < 255 {
+                assert!(gain > crate::exposure::UNITY_Q8, "gain {gain}");
+            }
+        }
+        for gain in [64u16, 200, 256, 700, 1024] {
+            let f = random_float_net(&mut rng, 1.0);
+            let w = Weights::quantise(&f).unwrap();
+            let scaled = w.exposed(gain);
+            for _ in 0..500 {
+                let mut x = [0u8; INPUTS];
+                for b in &mut x {
+                    *b = (rng.next_u64() % 64) as u8;
+                }
+                let want = libm::roundf(255.0 * f.forward_gain(&x, f32::from(gain) / 256.0));
+                let e = (i32::from(classify(&scaled, &x)) - want as i32).abs();
+                assert!(e <= 2, "gain {gain}: error {e}");
+            }
         }
     }
 

@@ -18,7 +18,7 @@
 //! lighting categories). [`Weights::colour_rule`] is a hand-set net (an
 //! excess-green rule) for tests; it is not a trained net.
 //!
-//! # Blob format, version 1 (all integers little-endian)
+//! # Blob format, versions 1 and 2 (all integers little-endian)
 //!
 //! | offset | size | field |
 //! |---|---|---|
@@ -29,12 +29,17 @@
 //! | 10 | 2 | outputs, `u16` = 1 |
 //! | 12 | 1 | `shift1`: fractional bits of w1 and b1, in [`SHIFT1_MIN`]..=[`SHIFT1_MAX`] |
 //! | 13 | 1 | `shift2`: fractional bits of w2 and b2, in [`SHIFT2_MIN`]..=[`SHIFT2_MAX`] |
-//! | 14 | 2 | reserved, must be 0 |
+//! | 14 | 1 | version 1: reserved, 0. Version 2: input mode, 0 = raw bytes, 1 = exposure-normalised ([`crate::exposure`]) |
+//! | 15 | 1 | reserved, must be 0 |
 //! | 16 | 1458 | w1: 27×27 `i16`, row-major `[hidden][input]`, inputs in [`crate::net::neighbourhood`] order |
 //! | 1474 | 54 | b1: 27 `i16` |
 //! | 1528 | 54 | w2: 27 `i16` |
 //! | 1582 | 2 | b2: `i16` |
 //! | 1584 | 4 | CRC-32 (IEEE 802.3, as zlib's `crc32`) of bytes 0..1584 |
+//!
+//! Version 2 differs only in byte 14. [`Weights::write`] writes version 1
+//! for a raw-input net (so such blobs are the same bytes as before version 2
+//! existed) and version 2 for an exposure-normalised one.
 //!
 //! [`Weights::BLOB_LEN`] = 1588. [`Weights::parse`] rejects a short blob
 //! (`Truncated`), a wrong magic, version or shape, a nonzero reserved field, a
@@ -56,8 +61,8 @@ pub const BIAS_LANE: usize = INPUTS;
 
 /// First four bytes of a blob.
 pub const MAGIC: [u8; 4] = *b"GOJW";
-/// The only blob version this build reads and writes.
-pub const VERSION: u16 = 1;
+/// The newest blob version this build reads and writes (it reads 1 and 2).
+pub const VERSION: u16 = 2;
 /// Smallest `shift1`: the hidden sigmoid table index drops
 /// `shift1 - net::SIG_STEP_BITS` bits, which must not be negative.
 pub const SHIFT1_MIN: u8 = crate::net::SIG_STEP_BITS as u8;
@@ -73,7 +78,8 @@ const HEADER_LEN: usize = 16;
 const PAYLOAD_LEN: usize = 2 * (HIDDEN * INPUTS + HIDDEN + HIDDEN + 1);
 const CRC_OFFSET: usize = HEADER_LEN + PAYLOAD_LEN;
 
-/// The trained default weights as a version-1 blob. Reproduce them bit for
+/// The trained default weights (a version-2 blob: exposure-normalised
+/// input, [`crate::exposure`]). Reproduce them bit for
 /// bit with `scripts/train-default-weights.sh` (simulator `--paper-split`
 /// frames 1–100, seed 1).
 pub const DEFAULT_BLOB: &[u8] = include_bytes!("default_weights.bin");
@@ -103,9 +109,16 @@ impl FloatWeights {
     /// Plant likelihood 0..1 of one neighbourhood (inputs in
     /// [`crate::net::neighbourhood`] order). Host-side reference, uses floats.
     pub fn forward(&self, inputs: &[u8; INPUTS]) -> f32 {
+        self.forward_gain(inputs, 1.0)
+    }
+
+    /// [`Self::forward`] on inputs multiplied by `gain` (unclamped): the
+    /// float reference of an exposure-normalised net ([`crate::exposure`]),
+    /// `gain = gain_q8 / 256`. A gain of 1 is [`Self::forward`] bit for bit.
+    pub fn forward_gain(&self, inputs: &[u8; INPUTS], gain: f32) -> f32 {
         let mut x = [0.0f32; INPUTS];
         for (xf, &b) in x.iter_mut().zip(inputs) {
-            *xf = f32::from(b) / 255.0;
+            *xf = f32::from(b) / 255.0 * gain;
         }
         let mut out = self.b2;
         for ((row, &b), &w2) in self.w1.iter().zip(&self.b1).zip(&self.w2) {
@@ -116,7 +129,7 @@ impl FloatWeights {
     }
 }
 
-/// Fixed-point 27-27-1 net (1,786 bytes, fine in a `static`).
+/// Fixed-point 27-27-1 net (1,788 bytes, fine in a `static`).
 ///
 /// Invariants (kept by every constructor): lanes past [`BIAS_LANE`] of each
 /// `w1` row are zero; shifts are within their ranges.
@@ -131,10 +144,13 @@ pub struct Weights {
     pub(crate) b2: i16,
     pub(crate) shift1: u8,
     pub(crate) shift2: u8,
+    /// Trained on exposure-normalised frames: [`crate::net::segment`] scales
+    /// the input weights by each frame's [`crate::exposure::gain_q8`].
+    pub(crate) exposure: bool,
 }
 
 impl Weights {
-    /// Length of a version-1 blob.
+    /// Length of a blob (both versions).
     pub const BLOB_LEN: usize = CRC_OFFSET + 4;
 
     /// Builds a net from its quantised parts (layout of the blob payload).
@@ -166,7 +182,19 @@ impl Weights {
             b2,
             shift1,
             shift2,
+            exposure: false,
         })
+    }
+
+    /// Whether the net expects exposure-normalised frames.
+    pub fn normalises_exposure(&self) -> bool {
+        self.exposure
+    }
+
+    /// This net, marked as trained on exposure-normalised frames (or not).
+    pub fn with_exposure_normalised(mut self, on: bool) -> Weights {
+        self.exposure = on;
+        self
     }
 
     /// Fractional bits of layer-1 weights and biases.
@@ -179,7 +207,7 @@ impl Weights {
         self.shift2
     }
 
-    /// Reads and validates a version-1 blob; `blob` must be exactly
+    /// Reads and validates a version-1 or version-2 blob; `blob` must be exactly
     /// [`Self::BLOB_LEN`] bytes.
     pub fn parse(blob: &[u8]) -> Result<Weights, Error> {
         Ok(parse_blob(blob)?)
@@ -195,11 +223,12 @@ impl Weights {
         })?;
         let mut w = Writer { out, pos: 0 };
         w.put(&MAGIC);
-        w.put(&VERSION.to_le_bytes());
+        let version: u16 = if self.exposure { 2 } else { 1 };
+        w.put(&version.to_le_bytes());
         for n in [INPUTS, HIDDEN, 1] {
             w.put(&(n as u16).to_le_bytes());
         }
-        w.put(&[self.shift1, self.shift2, 0, 0]);
+        w.put(&[self.shift1, self.shift2, u8::from(self.exposure), 0]);
         for row in &self.w1 {
             for &q in row.iter().take(INPUTS) {
                 w.put(&q.to_le_bytes());
@@ -341,6 +370,7 @@ impl Weights {
             b2: -15 * 2048,
             shift1: 10,
             shift2: 11,
+            exposure: false,
         }
     }
 }
@@ -397,7 +427,7 @@ fn parse_blob(blob: &[u8]) -> Result<Weights, WeightsError> {
         return Err(WeightsError::BadMagic);
     }
     let version = r.u16()?;
-    if version != VERSION {
+    if !(1..=VERSION).contains(&version) {
         return Err(WeightsError::UnsupportedVersion(version));
     }
     let shape = [r.u16()?, r.u16()?, r.u16()?];
@@ -423,12 +453,17 @@ fn parse_blob(blob: &[u8]) -> Result<Weights, WeightsError> {
     if stored != computed {
         return Err(WeightsError::BadChecksum { stored, computed });
     }
-    let [shift1, shift2] = r.take::<2>()?;
-    if r.u16()? != 0 {
-        // A reserved field a future version may use: refuse rather than
-        // silently ignore it.
+    let [shift1, shift2, mode, reserved] = r.take::<4>()?;
+    // Reserved fields a future version may use: refuse rather than silently
+    // ignore them.
+    if reserved != 0 || (version == 1 && mode != 0) {
         return Err(WeightsError::ReservedNotZero);
     }
+    let exposure = match mode {
+        0 => false,
+        1 => true,
+        m => return Err(WeightsError::BadInputMode(m)),
+    };
     let mut w1 = [[0i16; INPUTS]; HIDDEN];
     for q in w1.iter_mut().flatten() {
         *q = r.i16()?;
@@ -442,7 +477,9 @@ fn parse_blob(blob: &[u8]) -> Result<Weights, WeightsError> {
         *q = r.i16()?;
     }
     let b2 = r.i16()?;
-    Weights::from_parts(&w1, &b1, &w2, b2, shift1, shift2).map_err(|_| WeightsError::BadScale)
+    Weights::from_parts(&w1, &b1, &w2, b2, shift1, shift2)
+        .map(|w| w.with_exposure_normalised(exposure))
+        .map_err(|_| WeightsError::BadScale)
 }
 
 struct Reader<'a> {
@@ -590,7 +627,7 @@ pub(crate) mod tests {
     fn blob_len_and_struct_size() {
         assert_eq!(Weights::BLOB_LEN, 1588);
         assert_eq!(CRC_OFFSET, 1584);
-        assert_eq!(core::mem::size_of::<Weights>(), 1786);
+        assert_eq!(core::mem::size_of::<Weights>(), 1788);
     }
 
     #[test]
@@ -686,8 +723,12 @@ pub(crate) mod tests {
         };
         assert_eq!(edit(0, b"GOJX"), WeightsError::BadMagic);
         assert_eq!(
-            edit(4, &2u16.to_le_bytes()),
-            WeightsError::UnsupportedVersion(2)
+            edit(4, &3u16.to_le_bytes()),
+            WeightsError::UnsupportedVersion(3)
+        );
+        assert_eq!(
+            edit(4, &0u16.to_le_bytes()),
+            WeightsError::UnsupportedVersion(0)
         );
         assert_eq!(edit(6, &26u16.to_le_bytes()), WeightsError::BadShape);
         assert_eq!(edit(8, &32u16.to_le_bytes()), WeightsError::BadShape);
@@ -696,9 +737,40 @@ pub(crate) mod tests {
         assert_eq!(edit(12, &[SHIFT1_MAX + 1]), WeightsError::BadScale);
         assert_eq!(edit(13, &[SHIFT2_MAX + 1]), WeightsError::BadScale);
         assert_eq!(edit(14, &[0, 1]), WeightsError::ReservedNotZero);
+        // Version 1 has no input mode; version 2 knows modes 0 and 1.
+        assert_eq!(edit(14, &[1, 0]), WeightsError::ReservedNotZero);
+        let v2 = |mode: u8| {
+            let mut b = good;
+            b[4..6].copy_from_slice(&2u16.to_le_bytes());
+            b[14] = mode;
+            reseal(&mut b);
+            Weights::parse(&b)
+        };
+        assert_eq!(v2(0).unwrap(), sample_net());
+        assert!(v2(1).unwrap().normalises_exposure());
+        assert_eq!(
+            v2(2).unwrap_err(),
+            Error::Weights(WeightsError::BadInputMode(2))
+        );
         let mut b = good;
         b[100] ^= 1;
         assert!(matches!(parse_err(&b), WeightsError::BadChecksum { .. }));
+    }
+
+    #[test]
+    fn an_exposure_normalised_net_round_trips_as_version_2_and_a_raw_one_as_version_1() {
+        let raw = sample_net();
+        let blob = raw.to_blob();
+        assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 1);
+        assert_eq!(blob[14], 0);
+        let exp = raw.clone().with_exposure_normalised(true);
+        let blob = exp.to_blob();
+        assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 2);
+        assert_eq!(blob[14], 1);
+        let back = Weights::parse(&blob).unwrap();
+        assert!(back.normalises_exposure());
+        assert_eq!(back, exp);
+        assert_ne!(back, raw);
     }
 
     #[test]

@@ -49,7 +49,7 @@ fn check(blob: &[u8]) {
                 })
             } else if blob[..4] != MAGIC {
                 Some(WeightsError::BadMagic)
-            } else if u16::from_le_bytes([blob[4], blob[5]]) != VERSION {
+            } else if !(1..=VERSION).contains(&u16::from_le_bytes([blob[4], blob[5]])) {
                 Some(WeightsError::UnsupportedVersion(u16::from_le_bytes([
                     blob[4], blob[5],
                 ])))

@@ -285,13 +285,18 @@ fn weights_files_that_are_truncated_corrupt_of_another_version_or_size_are_named
     let good = weights::builtin().to_blob();
     let mut corrupt = good;
     corrupt[500] ^= 0x10;
-    let mut version2 = good;
-    version2[4] = 2;
+    let mut version3 = good;
+    version3[4] = 3;
+    // An input mode this build does not know, checksum resealed.
+    let mut mode = good;
+    mode[14] = 7;
+    let crc = weights::crc32(&mode[..1584]);
+    mode[1584..].copy_from_slice(&crc.to_le_bytes());
     let mut shape = good;
     shape[8] = 28;
     let mut longer = good.to_vec();
     longer.push(0);
-    let cases: [(&str, &[u8], &str); 8] = [
+    let cases: [(&str, &[u8], &str); 9] = [
         ("empty.bin", b"", "truncated: need 16 bytes, got 0"),
         (
             "half.bin",
@@ -299,7 +304,8 @@ fn weights_files_that_are_truncated_corrupt_of_another_version_or_size_are_named
             "truncated: need 1588 bytes, got 800",
         ),
         ("corrupt.bin", &corrupt, "checksum mismatch"),
-        ("v2.bin", &version2, "unsupported version 2"),
+        ("v3.bin", &version3, "unsupported version 3"),
+        ("mode.bin", &mode, "unknown input mode 7"),
         ("shape.bin", &shape, "layer sizes are not 27-27-1"),
         ("long.bin", &longer, "trailing bytes after the blob"),
         ("png.bin", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0", "bad magic"),

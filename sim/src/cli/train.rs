@@ -36,6 +36,11 @@ pub struct Args {
     /// saturation, noise) sampled besides it, for a net that holds up under another camera.
     #[arg(long, default_value_t = 0)]
     pub augment: usize,
+    /// Train on exposure-normalised frames (each frame's bright end scaled to one level before
+    /// the net; goji-core's `exposure` module). The blob records it, and the detector then
+    /// normalises every frame the same way.
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    pub exposure: bool,
     /// Seed of sampling, augmentation, initial weights and shuffling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -56,6 +61,7 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         pixels_per_image: a.pixels_per_image,
         balanced: a.balanced,
         augment: a.augment,
+        exposure: a.exposure,
         seed: a.seed,
     };
     opts.validate()?;
@@ -104,10 +110,12 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
-    let weights = Weights::quantise(&net).map_err(|e| goji_sim::tools::ToolError::Core {
-        path: a.out.clone(),
-        error: e,
-    })?;
+    let weights = Weights::quantise(&net)
+        .map_err(|e| goji_sim::tools::ToolError::Core {
+            path: a.out.clone(),
+            error: e,
+        })?
+        .with_exposure_normalised(opts.exposure);
     write_atomic(&a.out, &weights.to_blob())?;
     let plot_path = a.plot.unwrap_or_else(|| a.out.with_extension("loss.png"));
     plot::write_loss_curve(&plot_path, &losses)?;

@@ -23,6 +23,16 @@ pub struct Sample {
     pub inputs: [u8; INPUTS],
     /// The label: plant (1) or soil (0).
     pub plant: bool,
+    /// Its frame's exposure gain ×256 ([`goji_core::exposure::gain_q8`]; 256 when the net is
+    /// trained on raw bytes): the net sees `inputs · gain_q8 / 256`.
+    pub gain_q8: u16,
+}
+
+impl Sample {
+    /// The gain as the float net applies it.
+    pub fn gain(&self) -> f32 {
+        f32::from(self.gain_q8) / 256.0
+    }
 }
 
 /// Knobs of [`train`].
@@ -41,6 +51,9 @@ pub struct TrainOptions {
     /// Photometrically changed copies of each frame sampled besides the frame itself
     /// ([`Photometric::draw`]; 0 = the frames as they are).
     pub augment: usize,
+    /// Train on exposure-normalised frames ([`goji_core::exposure`]); the blob says so, and the
+    /// detector then normalises every frame the same way.
+    pub exposure: bool,
     /// Seed of every random choice.
     pub seed: u64,
 }
@@ -54,6 +67,7 @@ impl Default for TrainOptions {
             pixels_per_image: 2000,
             balanced: true,
             augment: 0,
+            exposure: false,
             seed: 1,
         }
     }
@@ -93,21 +107,27 @@ pub fn frame_view(l: &Labelled) -> Result<FrameView<'_>, ToolError> {
 
 /// Samples `count` pixels of one labelled frame into `out`. Balanced: `count/2` plant and the rest
 /// soil, each uniformly with replacement from that class (all from the other class if one is
-/// empty); else uniformly from the frame.
+/// empty); else uniformly from the frame. `exposure`: the samples carry the frame's gain.
 pub fn sample_frame(
     frame: &FrameView,
     plant: &[bool],
     count: usize,
-    balanced: bool,
+    (balanced, exposure): (bool, bool),
     rng: &mut Rng,
     out: &mut Vec<Sample>,
 ) {
     let w = frame.width();
     let n = frame.geometry().pixels().min(plant.len());
+    let gain_q8 = if exposure {
+        goji_core::exposure::gain_q8(frame)
+    } else {
+        goji_core::exposure::UNITY_Q8
+    };
     let push = |i: usize, out: &mut Vec<Sample>| {
         out.push(Sample {
             inputs: neighbourhood(frame, i % w, i / w),
             plant: plant.get(i).copied().unwrap_or(false),
+            gain_q8,
         });
     };
     if n == 0 {
@@ -146,7 +166,7 @@ pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sam
             &view,
             &l.plant,
             opts.pixels_per_image,
-            opts.balanced,
+            (opts.balanced, opts.exposure),
             &mut rng,
             &mut out,
         );
@@ -159,7 +179,7 @@ pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sam
                 &copy,
                 &l.plant,
                 opts.pixels_per_image,
-                opts.balanced,
+                (opts.balanced, opts.exposure),
                 &mut rng,
                 &mut out,
             );
@@ -191,7 +211,7 @@ pub fn mean_loss(net: &FloatWeights, samples: &[Sample]) -> f32 {
     let total: f64 = samples
         .iter()
         .map(|s| {
-            let o = net.forward(&s.inputs);
+            let o = net.forward_gain(&s.inputs, s.gain());
             let d = if s.plant { 1.0 } else { 0.0 };
             f64::from(0.5 * (d - o) * (d - o))
         })
@@ -227,8 +247,9 @@ pub fn train(
         let mut total = 0f64;
         for &i in &order {
             let s = &samples[i];
+            let gain = s.gain();
             for (xf, &b) in x.iter_mut().zip(&s.inputs) {
-                *xf = f32::from(b) / 255.0;
+                *xf = f32::from(b) / 255.0 * gain;
             }
             let mut z2 = net.b2;
             for ((h, (row, &b)), &w2) in hidden
@@ -276,13 +297,19 @@ pub fn train(
     Ok((net, losses))
 }
 
-/// The float net's grey image: `round(255·o)` per pixel.
-pub fn float_grey(net: &FloatWeights, frame: &FrameView) -> Vec<u8> {
+/// The float net's grey image: `round(255·o)` per pixel; `exposure`: with the frame's gain, as
+/// the detector applies it.
+pub fn float_grey(net: &FloatWeights, frame: &FrameView, exposure: bool) -> Vec<u8> {
     let (w, h) = (frame.width(), frame.height());
+    let gain = if exposure {
+        f32::from(goji_core::exposure::gain_q8(frame)) / 256.0
+    } else {
+        1.0
+    };
     let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
         for x in 0..w {
-            let o = net.forward(&neighbourhood(frame, x, y));
+            let o = net.forward_gain(&neighbourhood(frame, x, y), gain);
             out.push((o * 255.0).round().clamp(0.0, 255.0) as u8);
         }
     }
@@ -343,7 +370,7 @@ pub fn compare_precision(
         .map(|l| {
             let view = frame_view(l)?;
             let truth = to_mask(view.geometry(), &l.plant);
-            let fg = float_grey(net, &view);
+            let fg = float_grey(net, &view, weights.normalises_exposure());
             let qg = fixed_grey(weights, &view).map_err(|e| ToolError::core(&l.files.image, e))?;
             let max_grey_diff = fg.iter().zip(&qg).map(|(a, b)| a.abs_diff(*b)).max();
             let err = |e| ToolError::core(&l.files.image, e);
@@ -362,8 +389,15 @@ pub fn max_quantisation_error(net: &FloatWeights, weights: &Weights, samples: &[
     samples
         .iter()
         .map(|s| {
-            let f = (net.forward(&s.inputs) * 255.0).round().clamp(0.0, 255.0) as u8;
-            classify(weights, &s.inputs).abs_diff(f)
+            let f = (net.forward_gain(&s.inputs, s.gain()) * 255.0)
+                .round()
+                .clamp(0.0, 255.0) as u8;
+            let q = if weights.normalises_exposure() {
+                classify(&weights.exposed(s.gain_q8), &s.inputs)
+            } else {
+                classify(weights, &s.inputs)
+            };
+            q.abs_diff(f)
         })
         .max()
         .unwrap_or(0)
