@@ -148,6 +148,58 @@ fn augmentation_adds_changed_copies_and_leaves_the_originals_sampled_as_before()
 }
 
 #[test]
+fn exposure_training_samples_carry_the_frame_gain_and_the_blob_says_so() {
+    let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
+    let opts = TrainOptions {
+        epochs: 2,
+        pixels_per_image: 300,
+        exposure: true,
+        ..TrainOptions::default()
+    };
+    let samples = sample_frames(&frames, &opts).unwrap();
+    for (f, chunk) in frames.iter().zip(samples.chunks(300)) {
+        let view = goji_sim::tools::train::frame_view(f).unwrap();
+        let gain = goji_core::exposure::gain_q8(&view);
+        assert!(chunk.iter().all(|s| s.gain_q8 == gain), "{}", f.files.name);
+    }
+    // Raw training leaves every gain at unity, so it samples what it always did.
+    let raw = sample_frames(
+        &frames,
+        &TrainOptions {
+            exposure: false,
+            ..opts
+        },
+    )
+    .unwrap();
+    assert!(raw.iter().all(|s| s.gain_q8 == 256));
+    assert!(
+        samples
+            .iter()
+            .zip(&raw)
+            .all(|(a, b)| a.inputs == b.inputs && a.plant == b.plant)
+    );
+    // The CLI writes a version-2 blob that asks for the normalisation.
+    let out = scratch("train-exposure");
+    let blob = out.join("w.bin");
+    let o = goji(&[
+        "train",
+        dataset().to_str().unwrap(),
+        "--out",
+        blob.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--pixels-per-image",
+        "200",
+        "--exposure",
+        "true",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&blob).unwrap();
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
+    assert!(Weights::parse(&bytes).unwrap().normalises_exposure());
+}
+
+#[test]
 fn quantisation_error_is_bounded() {
     let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
     let opts = small_opts();
@@ -374,11 +426,17 @@ fn eval_under_a_photometric_change_says_so_and_rejects_a_bad_spec() {
             .as_f64()
             .unwrap()
     };
-    let (same, dark) = (json("gain=1"), json("gain=0.3"));
     let plain = goji(&["eval", d, "--json"]);
     let plain: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
-    assert_eq!(same, plain["mean"]["precision"].as_f64().unwrap());
-    assert_ne!(same, dark, "a change that large must show in the precision");
+    let plain = plain["mean"]["precision"].as_f64().unwrap();
+    assert_eq!(json("gain=1"), plain);
+    // The built-in net normalises exposure: a frame at 30 % exposure reads as well as the
+    // original (the raw net of session 16 lost 13 points at 55 %)...
+    let dark = json("gain=0.3");
+    assert!((dark - plain).abs() < 0.01, "{dark} vs {plain}");
+    // ...but a grey frame has no colour left to tell plant from soil.
+    let grey = json("saturation=0");
+    assert!(grey < plain - 0.1, "{grey} vs {plain}");
     let o = goji(&["eval", d, "--photometric", "hue=2"]);
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
