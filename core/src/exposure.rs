@@ -82,9 +82,9 @@ impl Weights {
     /// as they are): the net for a frame whose bytes were multiplied by that
     /// gain. Where a scaled weight leaves `i16`, layer 1 gives up fractional
     /// bits (`shift1` falls, every value rounded) until it fits; at
-    /// [`SHIFT1_MIN`] the values saturate instead. The result keeps
-    /// [`Weights::normalises_exposure`], so it is never scaled twice by
-    /// [`crate::net::segment`]'s caller.
+    /// [`SHIFT1_MIN`] the values saturate instead. The result is a raw-input
+    /// net (`normalises_exposure` false) for that frame's bytes, so
+    /// [`crate::net::segment`] never scales it a second time.
     pub fn exposed(&self, gain_q8: u16) -> Weights {
         let g = i32::from(gain_q8);
         let mut scaled = [[0i32; BIAS_LANE + 1]; crate::weights::HIDDEN];
@@ -106,6 +106,7 @@ impl Weights {
             r += 1;
         }
         let mut out = self.clone();
+        out.exposure = false;
         out.shift1 = self.shift1 - r as u8;
         for (dst, src) in out.w1.iter_mut().zip(&scaled) {
             for (d, &v) in dst.iter_mut().zip(src) {
@@ -168,6 +169,9 @@ mod tests {
     fn unity_gain_changes_nothing_and_the_bias_never_scales() {
         let w = Weights::colour_rule();
         assert_eq!(w.exposed(UNITY_Q8), w);
+        // The scaled net reads raw bytes: segment must not scale it again.
+        let marked = w.clone().with_exposure_normalised(true);
+        assert_eq!(marked.exposed(UNITY_Q8), w);
         let e = w.exposed(512);
         assert_eq!(e.shift1(), w.shift1());
         for (a, b) in e.w1.iter().zip(&w.w1) {
