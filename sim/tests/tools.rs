@@ -7,7 +7,8 @@ use goji_sim::tools::ToolError;
 use goji_sim::tools::eval::{fit_line, line_errors, median};
 use goji_sim::tools::images::{self, Split, load_frames, select};
 use goji_sim::tools::train::{
-    TrainOptions, compare_precision, max_quantisation_error, mean_loss, sample_frames, train,
+    TrainOptions, compare_precision, max_quantisation_error, mean_loss, quantise_trained,
+    sample_frames, train,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -80,7 +81,7 @@ fn training_reduces_the_loss_and_beats_a_trivial_classifier() {
     let trained = mean_loss(&net, &samples);
     assert!(trained < 0.5 / 16.0, "trained loss {trained}");
 
-    let weights = Weights::quantise(&net).unwrap();
+    let weights = quantise_trained(&net, &opts).unwrap();
     for r in compare_precision(&net, &weights, &frames).unwrap() {
         let f = frames.iter().find(|f| f.files.name == r.name).unwrap();
         let p = f.plant.iter().filter(|&&p| p).count() as f64 / f.plant.len() as f64;
@@ -205,7 +206,7 @@ fn quantisation_error_is_bounded() {
     let opts = small_opts();
     let samples = sample_frames(&frames, &opts).unwrap();
     let (net, _) = train(&samples, &opts, |_, _| {}).unwrap();
-    let weights = Weights::quantise(&net).unwrap();
+    let weights = quantise_trained(&net, &opts).unwrap();
     let measured = max_quantisation_error(&net, &weights, &samples);
     let bound = weights.error_bound();
     assert!(

@@ -3,7 +3,7 @@
 use goji_core::weights::Weights;
 use goji_sim::tools::images::{Split, load_frames, load_split, select};
 use goji_sim::tools::train::{
-    TrainOptions, compare_precision, max_quantisation_error, sample_frames, train,
+    TrainOptions, compare_precision, max_quantisation_error, quantise_trained, sample_frames, train,
 };
 use goji_sim::tools::{ToolError, plot, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -37,9 +37,10 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub augment: usize,
     /// Train on exposure-normalised frames (each frame's bright end scaled to one level before
-    /// the net; goji-core's `exposure` module). The blob records it, and the detector then
-    /// normalises every frame the same way.
-    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    /// the net; goji-core's `exposure` module), as the built-in weights are. The blob records it,
+    /// and the detector then normalises every frame the same way. `--exposure false`: a raw net,
+    /// as the paper's.
+    #[arg(long, default_value_t = TrainOptions::default().exposure, action = clap::ArgAction::Set)]
     pub exposure: bool,
     /// Seed of sampling, augmentation, initial weights and shuffling.
     #[arg(long, default_value_t = 1)]
@@ -110,12 +111,10 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
-    let weights = Weights::quantise(&net)
-        .map_err(|e| goji_sim::tools::ToolError::Core {
-            path: a.out.clone(),
-            error: e,
-        })?
-        .with_exposure_normalised(opts.exposure);
+    let weights = quantise_trained(&net, &opts).map_err(|e| goji_sim::tools::ToolError::Core {
+        path: a.out.clone(),
+        error: e,
+    })?;
     write_atomic(&a.out, &weights.to_blob())?;
     let plot_path = a.plot.unwrap_or_else(|| a.out.with_extension("loss.png"));
     plot::write_loss_curve(&plot_path, &losses)?;
@@ -170,10 +169,12 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         100.0 * qmax
     );
     println!(
-        "fixed vs float grey: max difference {} on the training pixels, {} over the report frames; proven bound {}",
+        "fixed vs float grey: max difference {} on the training pixels, {} over the report frames; proven bound {}{}",
         max_quantisation_error(&net, &weights, &samples),
         rows.iter().map(|r| r.max_grey_diff).max().unwrap_or(0),
-        weights.error_bound()
+        weights.error_bound(),
+        // Each frame's scaled weights are rounded once more, which the bound does not cover.
+        if opts.exposure { " at unity gain" } else { "" }
     );
     Ok(())
 }

@@ -67,7 +67,7 @@ impl Default for TrainOptions {
             pixels_per_image: 2000,
             balanced: true,
             augment: 0,
-            exposure: false,
+            exposure: true,
             seed: 1,
         }
     }
@@ -297,6 +297,15 @@ pub fn train(
     Ok((net, losses))
 }
 
+/// The trained float net in the detector's fixed-point form, marked exposure-normalised when
+/// `opts.exposure` trained it so (the blob `goji train` writes).
+pub fn quantise_trained(
+    net: &FloatWeights,
+    opts: &TrainOptions,
+) -> Result<Weights, goji_core::Error> {
+    Ok(Weights::quantise(net)?.with_exposure_normalised(opts.exposure))
+}
+
 /// The float net's grey image: `round(255·o)` per pixel; `exposure`: with the frame's gain, as
 /// the detector applies it.
 pub fn float_grey(net: &FloatWeights, frame: &FrameView, exposure: bool) -> Vec<u8> {
@@ -392,12 +401,8 @@ pub fn max_quantisation_error(net: &FloatWeights, weights: &Weights, samples: &[
             let f = (net.forward_gain(&s.inputs, s.gain()) * 255.0)
                 .round()
                 .clamp(0.0, 255.0) as u8;
-            let q = if weights.normalises_exposure() {
-                classify(&weights.exposed(s.gain_q8), &s.inputs)
-            } else {
-                classify(weights, &s.inputs)
-            };
-            q.abs_diff(f)
+            // The sample's own gain on both sides (unity for raw training).
+            classify(&weights.exposed(s.gain_q8), &s.inputs).abs_diff(f)
         })
         .max()
         .unwrap_or(0)
