@@ -149,7 +149,7 @@ fn augmentation_adds_changed_copies_and_leaves_the_originals_sampled_as_before()
 }
 
 #[test]
-fn exposure_training_samples_carry_the_frame_gain_and_the_blob_says_so() {
+fn exposure_training_samples_carry_the_frame_gain() {
     let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
     let opts = TrainOptions {
         epochs: 2,
@@ -179,25 +179,6 @@ fn exposure_training_samples_carry_the_frame_gain_and_the_blob_says_so() {
             .zip(&raw)
             .all(|(a, b)| a.inputs == b.inputs && a.plant == b.plant)
     );
-    // The CLI writes a version-2 blob that asks for the normalisation.
-    let out = scratch("train-exposure");
-    let blob = out.join("w.bin");
-    let o = goji(&[
-        "train",
-        dataset().to_str().unwrap(),
-        "--out",
-        blob.to_str().unwrap(),
-        "--epochs",
-        "1",
-        "--pixels-per-image",
-        "200",
-        "--exposure",
-        "true",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let bytes = std::fs::read(&blob).unwrap();
-    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
-    assert!(Weights::parse(&bytes).unwrap().normalises_exposure());
 }
 
 #[test]
@@ -271,7 +252,10 @@ fn train_cli_writes_a_valid_blob_and_a_loss_curve() {
         stdout.contains("float") && stdout.contains("fixed"),
         "{stdout}"
     );
-    Weights::parse(&std::fs::read(&blob).unwrap()).unwrap();
+    // By default the net is exposure-normalised, as the built-in one: a version-2 blob says so.
+    let bytes = std::fs::read(&blob).unwrap();
+    assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
+    assert!(Weights::parse(&bytes).unwrap().normalises_exposure());
     let png = image::open(out.join("w.loss.png")).unwrap();
     assert_eq!((png.width(), png.height()), (640, 360));
     // Only the two files: no temporary left behind.
