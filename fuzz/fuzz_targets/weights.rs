@@ -21,10 +21,18 @@ fn check(blob: &[u8]) {
     match &parsed {
         Ok(w) => {
             assert_eq!(blob.len(), Weights::BLOB_LEN);
-            assert_eq!(&w.to_blob()[..], blob, "parse then write changed the bytes");
+            // A version-2 blob with input mode 0 is a raw net, which is written as version 1.
+            let mut want = blob.to_vec();
+            if want[4..6] == [2, 0] && want[14] == 0 {
+                want[4] = 1;
+                let crc = crc32(&want[..CRC_OFFSET]);
+                want[CRC_OFFSET..].copy_from_slice(&crc.to_le_bytes());
+            }
+            assert_eq!(&w.to_blob()[..], &want[..], "parse then write changed the bytes");
             let mut out = [0u8; Weights::BLOB_LEN + 3];
             assert_eq!(w.write(&mut out), Ok(Weights::BLOB_LEN));
-            assert_eq!(&out[..Weights::BLOB_LEN], blob);
+            assert_eq!(&out[..Weights::BLOB_LEN], &want[..]);
+            assert_eq!(w.normalises_exposure(), want[14] == 1);
             assert!(w.write(&mut out[..Weights::BLOB_LEN - 1]).is_err());
             let f = w.to_float();
             assert!(f.w1.iter().flatten().chain(&f.b1).chain(&f.w2).all(|v| v.is_finite()));
