@@ -395,14 +395,20 @@ pub fn compare_precision(
 
 /// Largest `|classify(w, x) − round(255·f(x))|` over the samples' inputs.
 pub fn max_quantisation_error(net: &FloatWeights, weights: &Weights, samples: &[Sample]) -> u8 {
+    // The sample's own gain on both sides (unity for raw training). Samples come frame by frame,
+    // so the scaled net is rebuilt only when the gain changes, not per sample.
+    let mut scaled: Option<(u16, Weights)> = None;
     samples
         .iter()
         .map(|s| {
             let f = (net.forward_gain(&s.inputs, s.gain()) * 255.0)
                 .round()
                 .clamp(0.0, 255.0) as u8;
-            // The sample's own gain on both sides (unity for raw training).
-            classify(&weights.exposed(s.gain_q8), &s.inputs).abs_diff(f)
+            let w = match &scaled {
+                Some((g, w)) if *g == s.gain_q8 => w,
+                _ => &scaled.insert((s.gain_q8, weights.exposed(s.gain_q8))).1,
+            };
+            classify(w, &s.inputs).abs_diff(f)
         })
         .max()
         .unwrap_or(0)
