@@ -1,4 +1,4 @@
-//! Stage benchmarks for Otsu, closing and the region filtering on a
+//! Stage benchmarks for the smoothing, Otsu, closing and the region filtering on a
 //! realistic 416×208 frame.
 //!
 //! The frame is drawn procedurally: the soil corridor of the paper's image
@@ -16,7 +16,8 @@ use goji_core::denoise::{edges, paper_denoise};
 use goji_core::label::Labeler;
 use goji_core::morph::{close, dilate};
 use goji_core::otsu::{histogram, otsu, threshold};
-use goji_core::{HEIGHT, Mask, WIDTH};
+use goji_core::smooth::{box3, smooth};
+use goji_core::{Geometry, HEIGHT, Mask, WIDTH};
 
 /// xorshift64: deterministic and dependency-free.
 struct Rng(u64);
@@ -97,6 +98,16 @@ fn scene() -> (Vec<u8>, Vec<u8>, Mask) {
 
 fn benches(c: &mut Criterion) {
     let (grey, confident, plant) = scene();
+
+    let mut g = c.benchmark_group("smooth");
+    let mut work = grey.clone();
+    g.bench_function("box3", |b| {
+        b.iter(|| box3(black_box(&mut work), Geometry::DEFAULT))
+    });
+    g.bench_function("default_2_passes", |b| {
+        b.iter(|| smooth(black_box(&mut work), Geometry::DEFAULT, 2))
+    });
+    g.finish();
 
     let mut g = c.benchmark_group("otsu");
     let mut mask = Mask::default();

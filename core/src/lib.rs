@@ -16,6 +16,7 @@ pub mod mask;
 pub mod exposure;
 pub mod net;
 pub mod otsu;
+pub mod smooth;
 pub mod weights;
 // Stage 2: noise removal.
 pub mod denoise;

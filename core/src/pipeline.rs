@@ -26,6 +26,9 @@ use crate::{Error, FrameView, MAX_PIXELS, Mask};
 pub struct DetectorConfig {
     /// Evaluate the net at every pixel or on a 2×2 grid.
     pub subsample: Subsample,
+    /// Passes of a 3×3 mean over the net's output before Otsu
+    /// ([`crate::smooth`]; the paper: none).
+    pub smooth_passes: u8,
     /// Radius of the closing disk (the paper: 8).
     pub closing_radius: u8,
     pub ga: GaConfig,
@@ -46,6 +49,7 @@ impl DetectorConfig {
     /// The paper's pipeline: GA without elitism, no early stop.
     pub const PAPER: DetectorConfig = DetectorConfig {
         subsample: Subsample::Full,
+        smooth_passes: 0,
         closing_radius: 8,
         ga: GaConfig::PAPER,
         refine: None,
@@ -54,9 +58,11 @@ impl DetectorConfig {
         min_soil_q16: 1_966,     // 3 %
         min_confidence: 64,
     };
-    /// The project's default: the paper plus elitism, a local polish of the
-    /// GA's best octagon, and the line read from the corridor's edges.
+    /// The project's default: the paper plus a smoothed net output, elitism,
+    /// a local polish of the GA's best octagon, and the line read from the
+    /// corridor's edges.
     pub const DEFAULT: DetectorConfig = DetectorConfig {
+        smooth_passes: 2,
         ga: GaConfig::DEFAULT,
         refine: Some(RefineConfig::DEFAULT),
         edges: Some(EdgeConfig::DEFAULT),
@@ -65,6 +71,11 @@ impl DetectorConfig {
 
     pub fn validate(&self) -> Result<(), Error> {
         self.ga.validate()?;
+        if self.smooth_passes > crate::smooth::MAX_PASSES {
+            return Err(Error::BadConfig(
+                "smoothing passes above smooth::MAX_PASSES",
+            ));
+        }
         if self.closing_radius > crate::morph::MAX_RADIUS {
             return Err(Error::BadConfig("closing radius above morph::MAX_RADIUS"));
         }
@@ -379,6 +390,7 @@ impl Workspace {
             height: geometry.height(),
         })?;
         net::segment(weights, frame, cfg.subsample, grey)?;
+        crate::smooth::smooth(grey, geometry, cfg.smooth_passes)?;
         let otsu = otsu::otsu(&otsu::histogram(grey));
         self.plant.reset(geometry);
         otsu::threshold(grey, otsu.threshold, &mut self.plant)?;

@@ -47,5 +47,5 @@ fn flat_frame_has_no_line() {
     assert!(s.ends_with("no-line=flat-histogram"), "{s}");
 }
 
-const GOLDEN_STRAIGHT_DEFAULT: &str = "oct=11527,15102,17677,20233,22778,3833,6386,8954 line=13312,13312,13312,13312 fit=36414/36453 conf=254 gens=250 evals=10929 otsu=98/65509 plant=50098 soil=36426 ok";
+const GOLDEN_STRAIGHT_DEFAULT: &str = "oct=11505,15117,17654,20227,22796,3826,6411,8955 line=13312,13312,13312,13312 fit=36398/36445 conf=254 gens=250 evals=10917 otsu=124/65118 plant=50099 soil=36427 ok";
 const GOLDEN_LEANING_PAPER: &str = "oct=14058,17839,17463,15991,15634,6096,6472,11795 line=15949,14629,11232,10865 fit=22414/24870 conf=192 gens=250 evals=10897 otsu=101/65450 plant=62694 soil=23826 ok";

@@ -2,7 +2,8 @@
 //! fitness), line angle and bottom-offset errors against `line.json`, per-stage time.
 //!
 //! Definitions (fractions in 0..1):
-//! - precision = `1 − Σ(truth XOR otsu_plant) / pixels` — the net + Otsu mask (Eq. 4);
+//! - precision = `1 − Σ(truth XOR otsu_plant) / pixels` — the net + Otsu mask (Eq. 4; with the
+//!   default configuration the net's output is smoothed first, `goji_core::smooth`);
 //! - quality = `1 − Σ(truth XOR denoised_plant) / pixels`, where the noise-removed plant mask is
 //!   the inverted soil mask of Step 2.3 (Eq. 5);
 //! - match = the best octagon's IoU with the soil mask (Eq. 15), as the detector reports it;
@@ -16,7 +17,7 @@
 //!   `null` when the file has no free line; `calibration_free` is the calibration against it,
 //!   present when any frame has one.
 //!
-//! Timing: `net`, `otsu` (histogram + threshold + packing) and `denoise` are measured by running
+//! Timing: `net`, `otsu` (the smoothing passes + histogram + threshold + packing) and `denoise` are measured by running
 //! those core functions on the frame one after the other on buffers of our own (they are what
 //! `Workspace::segment_and_denoise` calls); `fit` is `Workspace::fit`; `total` is
 //! `segment_and_denoise + fit` on the workspace. Each is the median over the images, one run per
@@ -29,7 +30,7 @@ use goji_core::label::Labeler;
 use goji_core::net as gnet;
 use goji_core::rng::SplitMix64;
 use goji_core::weights::Weights;
-use goji_core::{Detection, DetectorConfig, Mask, Workspace, denoise, otsu};
+use goji_core::{Detection, DetectorConfig, Mask, Workspace, denoise, otsu, smooth};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -272,6 +273,7 @@ pub fn evaluate(
         gnet::segment(weights, &view, cfg.subsample, &mut bench.grey).map_err(err)?;
         let t_net = ns(t);
         let t = Instant::now();
+        smooth::smooth(&mut bench.grey, geometry, cfg.smooth_passes).map_err(err)?;
         let o = otsu::otsu(&otsu::histogram(&bench.grey));
         bench.plant.reset(geometry);
         otsu::threshold(&bench.grey, o.threshold, &mut bench.plant).map_err(err)?;
