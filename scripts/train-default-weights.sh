@@ -6,8 +6,8 @@
 #    (green, light green, yellow-green, mixed); frames 1-100 train, 101-120 test (split.json).
 # 2. Trains the 27-27-1 net on 4000 class-balanced pixels of each training frame, 40 epochs
 #    of per-sample SGD (learning rate 0.02, momentum 0.9, seed 1), single-threaded, on
-#    exposure-normalised frames (goji-core's `exposure`: each frame's bright end scaled to one
-#    level; the blob, version 2, records it), then quantises it and writes the blob
+#    affine-normalised frames (goji-core's `exposure`: each frame's dark and bright ends mapped
+#    to fixed levels; the blob, version 2, records it), then quantises it and writes the blob
 #    (atomically) and the loss curve beside it.
 # 3. Prints the blob's SHA-256 and the float vs fixed-point precision on the test frames.
 #
@@ -28,5 +28,5 @@ rm -rf "$DATA"
 "$GOJI" dataset "$DATA" --paper-split --seed 1 --threads 2
 "$GOJI" train "$DATA" --out core/src/default_weights.bin --plot "$DATA/default_weights.loss.png" \
   --split train --epochs 40 --pixels-per-image 4000 --balanced true \
-  --learning-rate 0.02 --momentum 0.9 --exposure true --seed 1
+  --learning-rate 0.02 --momentum 0.9 --input affine --seed 1
 sha256sum core/src/default_weights.bin

@@ -101,7 +101,7 @@ impl fmt::Display for WeightsError {
             WeightsError::BadInputMode(m) => {
                 write!(
                     f,
-                    "unknown input mode {m} (0 = raw, 1 = exposure-normalised)"
+                    "unknown input mode {m} (0 = raw, 1 = gain-normalised, 2 = affine-normalised)"
                 )
             }
         }

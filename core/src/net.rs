@@ -134,10 +134,11 @@ pub fn segment(
     let grey = grey
         .get_mut(..needed)
         .ok_or(Error::BufferTooSmall { needed, got })?;
-    let exposed;
+    let normalised;
     let weights = if weights.normalises_exposure() {
-        exposed = weights.exposed(crate::exposure::gain_q8(frame));
-        &exposed
+        normalised =
+            weights.normalised(crate::exposure::normalisation(frame, weights.input_mode()));
+        &normalised
     } else {
         weights
     };
@@ -1032,51 +1033,66 @@ mod tests {
         }
     }
 
-    /// An exposure-normalised net: `segment` applies the frame's gain (every
-    /// pixel equals `classify` with the scaled weights), and the scaled
-    /// fixed-point net stays within a level or two of the float net on scaled
-    /// inputs, for gains from ¼ to 4.
+    /// A normalised net: `segment` applies the frame's map (every pixel
+    /// equals `classify` with the mapped weights), and the mapped fixed-point
+    /// net stays within a level or two of the float net on mapped inputs, for
+    /// gains from ¼ to 4 and offsets of either sign.
     #[test]
-    fn an_exposure_net_runs_with_the_frames_gain() {
+    fn a_normalised_net_runs_with_the_frames_map() {
+        use crate::exposure::{Normalisation, normalisation};
+        use crate::weights::InputMode;
         let mut rng = TestRng(31);
-        for (i, scale) in [0.5f32, 1.0, 2.0].into_iter().enumerate() {
-            let f = random_float_net(&mut rng, scale);
-            let w = Weights::quantise(&f)
-                .unwrap()
-                .with_exposure_normalised(true);
-            // Darker and darker frames: bytes in 0..=limit.
-            let limit = [255u64, 120, 40][i];
-            let (fw, fh) = (23, 7);
-            let data: Vec<u8> = (0..3 * fw * fh)
-                .map(|_| (rng.next_u64() % (limit + 1)) as u8)
-                .collect();
-            let frame = FrameView::new(&data, fw, fh).unwrap();
-            let gain = crate::exposure::gain_q8(&frame);
-            let scaled = w.exposed(gain);
-            let mut grey = vec![0u8; fw * fh];
-            segment(&w, &frame, Subsample::Full, &mut grey).unwrap();
-            for y in 0..fh {
-                for x in 0..fw {
-                    let n = neighbourhood(&frame, x, y);
-                    assert_eq!(grey[y * fw + x], classify(&scaled, &n), "({x}, {y})");
+        for mode in [InputMode::Gain, InputMode::Affine] {
+            for (i, scale) in [0.5f32, 1.0, 2.0].into_iter().enumerate() {
+                let f = random_float_net(&mut rng, scale);
+                let w = Weights::quantise(&f).unwrap().with_input_mode(mode);
+                // Darker and flatter frames: bytes in base..=base + span.
+                let (base, span) = [(0u64, 255u64), (0, 120), (90, 40)][i];
+                let (fw, fh) = (23, 7);
+                let data: Vec<u8> = (0..3 * fw * fh)
+                    .map(|_| (base + rng.next_u64() % (span + 1)) as u8)
+                    .collect();
+                let frame = FrameView::new(&data, fw, fh).unwrap();
+                let n = normalisation(&frame, mode);
+                let mapped = w.normalised(n);
+                let mut grey = vec![0u8; fw * fh];
+                segment(&w, &frame, Subsample::Full, &mut grey).unwrap();
+                for y in 0..fh {
+                    for x in 0..fw {
+                        let nb = neighbourhood(&frame, x, y);
+                        assert_eq!(grey[y * fw + x], classify(&mapped, &nb), "({x}, {y})");
+                    }
+                }
+                if span < 255 {
+                    assert!(n.gain_q8 > crate::exposure::UNITY_Q8, "{n:?}");
+                }
+                // The affine map only ever lifts the dark end.
+                if mode == InputMode::Gain || base > 0 {
+                    assert_eq!(n.offset_q8, 0, "{n:?}");
+                } else {
+                    assert!(n.offset_q8 >= 0, "{n:?}");
                 }
             }
-            if limit < 255 {
-                assert!(gain > crate::exposure::UNITY_Q8, "gain {gain}");
-            }
         }
-        for gain in [64u16, 200, 256, 700, 1024] {
+        for (gain_q8, offset_q8) in [
+            (64u16, 0i32),
+            (200, 4000),
+            (256, 0),
+            (700, -30_000),
+            (1024, -9000),
+        ] {
+            let n = Normalisation { gain_q8, offset_q8 };
             let f = random_float_net(&mut rng, 1.0);
             let w = Weights::quantise(&f).unwrap();
-            let scaled = w.exposed(gain);
+            let scaled = w.normalised(n);
             for _ in 0..500 {
                 let mut x = [0u8; INPUTS];
                 for b in &mut x {
                     *b = (rng.next_u64() % 64) as u8;
                 }
-                let want = libm::roundf(255.0 * f.forward_gain(&x, f32::from(gain) / 256.0));
+                let want = libm::roundf(255.0 * f.forward_normalised(&x, n.gain(), n.offset()));
                 let e = (i32::from(classify(&scaled, &x)) - want as i32).abs();
-                assert!(e <= 2, "gain {gain}: error {e}");
+                assert!(e <= 2, "{n:?}: error {e}");
             }
         }
     }

@@ -29,7 +29,7 @@
 //! | 10 | 2 | outputs, `u16` = 1 |
 //! | 12 | 1 | `shift1`: fractional bits of w1 and b1, in [`SHIFT1_MIN`]..=[`SHIFT1_MAX`] |
 //! | 13 | 1 | `shift2`: fractional bits of w2 and b2, in [`SHIFT2_MIN`]..=[`SHIFT2_MAX`] |
-//! | 14 | 1 | version 1: reserved, 0. Version 2: input mode, 0 = raw bytes, 1 = exposure-normalised ([`crate::exposure`]) |
+//! | 14 | 1 | version 1: reserved, 0. Version 2: input mode ([`InputMode`]), 0 = raw bytes, 1 = gain-normalised, 2 = affine-normalised ([`crate::exposure`]) |
 //! | 15 | 1 | reserved, must be 0 |
 //! | 16 | 1458 | w1: 27×27 `i16`, row-major `[hidden][input]`, inputs in [`crate::net::neighbourhood`] order |
 //! | 1474 | 54 | b1: 27 `i16` |
@@ -39,7 +39,7 @@
 //!
 //! Version 2 differs only in byte 14. [`Weights::write`] writes version 1
 //! for a raw-input net (so such blobs are the same bytes as before version 2
-//! existed) and version 2 for an exposure-normalised one.
+//! existed) and version 2 for a normalised one.
 //!
 //! [`Weights::BLOB_LEN`] = 1588. [`Weights::parse`] rejects a short blob
 //! (`Truncated`), a wrong magic, version or shape, a nonzero reserved field, a
@@ -78,8 +78,8 @@ const HEADER_LEN: usize = 16;
 const PAYLOAD_LEN: usize = 2 * (HIDDEN * INPUTS + HIDDEN + HIDDEN + 1);
 const CRC_OFFSET: usize = HEADER_LEN + PAYLOAD_LEN;
 
-/// The trained default weights (a version-2 blob: exposure-normalised
-/// input, [`crate::exposure`]). Reproduce them bit for
+/// The trained default weights (a version-2 blob: affine-normalised input,
+/// [`crate::exposure`]). Reproduce them bit for
 /// bit with `scripts/train-default-weights.sh` (simulator `--paper-split`
 /// frames 1–100, seed 1).
 pub const DEFAULT_BLOB: &[u8] = include_bytes!("default_weights.bin");
@@ -109,16 +109,18 @@ impl FloatWeights {
     /// Plant likelihood 0..1 of one neighbourhood (inputs in
     /// [`crate::net::neighbourhood`] order). Host-side reference, uses floats.
     pub fn forward(&self, inputs: &[u8; INPUTS]) -> f32 {
-        self.forward_gain(inputs, 1.0)
+        self.forward_normalised(inputs, 1.0, 0.0)
     }
 
-    /// [`Self::forward`] on inputs multiplied by `gain` (unclamped): the
-    /// float reference of an exposure-normalised net ([`crate::exposure`]),
-    /// `gain = gain_q8 / 256`. A gain of 1 is [`Self::forward`] bit for bit.
-    pub fn forward_gain(&self, inputs: &[u8; INPUTS], gain: f32) -> f32 {
+    /// [`Self::forward`] on inputs mapped to `gain · x + offset` (bytes,
+    /// unclamped): the float reference of a normalised net
+    /// ([`crate::exposure::Normalisation`]). Gain 1 and offset 0 is
+    /// [`Self::forward`] bit for bit, and offset 0 is the gain-only map of
+    /// session 17 bit for bit.
+    pub fn forward_normalised(&self, inputs: &[u8; INPUTS], gain: f32, offset: f32) -> f32 {
         let mut x = [0.0f32; INPUTS];
         for (xf, &b) in x.iter_mut().zip(inputs) {
-            *xf = f32::from(b) / 255.0 * gain;
+            *xf = f32::from(b) / 255.0 * gain + offset / 255.0;
         }
         let mut out = self.b2;
         for ((row, &b), &w2) in self.w1.iter().zip(&self.b1).zip(&self.w2) {
@@ -144,9 +146,44 @@ pub struct Weights {
     pub(crate) b2: i16,
     pub(crate) shift1: u8,
     pub(crate) shift2: u8,
-    /// Trained on exposure-normalised frames: [`crate::net::segment`] scales
-    /// the input weights by each frame's [`crate::exposure::gain_q8`].
-    pub(crate) exposure: bool,
+    /// What the net expects of its input: [`crate::net::segment`] folds
+    /// each frame's normalisation into the layer-1 weights.
+    pub(crate) input: InputMode,
+}
+
+/// How a net expects its input bytes (blob byte 14, version 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InputMode {
+    /// The camera's bytes as they are (the paper; written as version 1).
+    #[default]
+    Raw,
+    /// Scaled so the bright end sits at [`crate::exposure::TARGET`]
+    /// (session 17).
+    Gain,
+    /// Scaled like `Gain`, and a dark end below
+    /// [`crate::exposure::LOW_TARGET`] lifted to it (session 18).
+    Affine,
+}
+
+impl InputMode {
+    /// Blob byte 14.
+    pub const fn byte(self) -> u8 {
+        match self {
+            InputMode::Raw => 0,
+            InputMode::Gain => 1,
+            InputMode::Affine => 2,
+        }
+    }
+
+    /// The mode of blob byte 14, `None` for one this build does not know.
+    pub const fn from_byte(b: u8) -> Option<InputMode> {
+        match b {
+            0 => Some(InputMode::Raw),
+            1 => Some(InputMode::Gain),
+            2 => Some(InputMode::Affine),
+            _ => None,
+        }
+    }
 }
 
 impl Weights {
@@ -182,18 +219,23 @@ impl Weights {
             b2,
             shift1,
             shift2,
-            exposure: false,
+            input: InputMode::Raw,
         })
     }
 
-    /// Whether the net expects exposure-normalised frames.
-    pub fn normalises_exposure(&self) -> bool {
-        self.exposure
+    /// What the net expects of its input bytes.
+    pub fn input_mode(&self) -> InputMode {
+        self.input
     }
 
-    /// This net, marked as trained on exposure-normalised frames (or not).
-    pub fn with_exposure_normalised(mut self, on: bool) -> Weights {
-        self.exposure = on;
+    /// Whether the net expects normalised frames (any mode but `Raw`).
+    pub fn normalises_exposure(&self) -> bool {
+        self.input != InputMode::Raw
+    }
+
+    /// This net, marked as trained on inputs of `mode`.
+    pub fn with_input_mode(mut self, mode: InputMode) -> Weights {
+        self.input = mode;
         self
     }
 
@@ -223,12 +265,12 @@ impl Weights {
         })?;
         let mut w = Writer { out, pos: 0 };
         w.put(&MAGIC);
-        let version: u16 = if self.exposure { 2 } else { 1 };
+        let version: u16 = if self.input == InputMode::Raw { 1 } else { 2 };
         w.put(&version.to_le_bytes());
         for n in [INPUTS, HIDDEN, 1] {
             w.put(&(n as u16).to_le_bytes());
         }
-        w.put(&[self.shift1, self.shift2, u8::from(self.exposure), 0]);
+        w.put(&[self.shift1, self.shift2, self.input.byte(), 0]);
         for row in &self.w1 {
             for &q in row.iter().take(INPUTS) {
                 w.put(&q.to_le_bytes());
@@ -370,7 +412,7 @@ impl Weights {
             b2: -15 * 2048,
             shift1: 10,
             shift2: 11,
-            exposure: false,
+            input: InputMode::Raw,
         }
     }
 }
@@ -459,11 +501,7 @@ fn parse_blob(blob: &[u8]) -> Result<Weights, WeightsError> {
     if reserved != 0 || (version == 1 && mode != 0) {
         return Err(WeightsError::ReservedNotZero);
     }
-    let exposure = match mode {
-        0 => false,
-        1 => true,
-        m => return Err(WeightsError::BadInputMode(m)),
-    };
+    let input = InputMode::from_byte(mode).ok_or(WeightsError::BadInputMode(mode))?;
     let mut w1 = [[0i16; INPUTS]; HIDDEN];
     for q in w1.iter_mut().flatten() {
         *q = r.i16()?;
@@ -478,7 +516,7 @@ fn parse_blob(blob: &[u8]) -> Result<Weights, WeightsError> {
     }
     let b2 = r.i16()?;
     Weights::from_parts(&w1, &b1, &w2, b2, shift1, shift2)
-        .map(|w| w.with_exposure_normalised(exposure))
+        .map(|w| w.with_input_mode(input))
         .map_err(|_| WeightsError::BadScale)
 }
 
@@ -737,7 +775,7 @@ pub(crate) mod tests {
         assert_eq!(edit(12, &[SHIFT1_MAX + 1]), WeightsError::BadScale);
         assert_eq!(edit(13, &[SHIFT2_MAX + 1]), WeightsError::BadScale);
         assert_eq!(edit(14, &[0, 1]), WeightsError::ReservedNotZero);
-        // Version 1 has no input mode; version 2 knows modes 0 and 1.
+        // Version 1 has no input mode; version 2 knows modes 0, 1 and 2.
         assert_eq!(edit(14, &[1, 0]), WeightsError::ReservedNotZero);
         let v2 = |mode: u8| {
             let mut b = good;
@@ -747,10 +785,12 @@ pub(crate) mod tests {
             Weights::parse(&b)
         };
         assert_eq!(v2(0).unwrap(), sample_net());
-        assert!(v2(1).unwrap().normalises_exposure());
+        assert_eq!(v2(1).unwrap().input_mode(), InputMode::Gain);
+        assert_eq!(v2(2).unwrap().input_mode(), InputMode::Affine);
+        assert!(v2(2).unwrap().normalises_exposure());
         assert_eq!(
-            v2(2).unwrap_err(),
-            Error::Weights(WeightsError::BadInputMode(2))
+            v2(3).unwrap_err(),
+            Error::Weights(WeightsError::BadInputMode(3))
         );
         let mut b = good;
         b[100] ^= 1;
@@ -758,19 +798,21 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn an_exposure_normalised_net_round_trips_as_version_2_and_a_raw_one_as_version_1() {
+    fn a_normalised_net_round_trips_as_version_2_and_a_raw_one_as_version_1() {
         let raw = sample_net();
         let blob = raw.to_blob();
         assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 1);
         assert_eq!(blob[14], 0);
-        let exp = raw.clone().with_exposure_normalised(true);
-        let blob = exp.to_blob();
-        assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 2);
-        assert_eq!(blob[14], 1);
-        let back = Weights::parse(&blob).unwrap();
-        assert!(back.normalises_exposure());
-        assert_eq!(back, exp);
-        assert_ne!(back, raw);
+        for (mode, byte) in [(InputMode::Gain, 1), (InputMode::Affine, 2)] {
+            let norm = raw.clone().with_input_mode(mode);
+            let blob = norm.to_blob();
+            assert_eq!(u16::from_le_bytes([blob[4], blob[5]]), 2);
+            assert_eq!(blob[14], byte);
+            let back = Weights::parse(&blob).unwrap();
+            assert_eq!(back.input_mode(), mode);
+            assert_eq!(back, norm);
+            assert_ne!(back, raw);
+        }
     }
 
     #[test]

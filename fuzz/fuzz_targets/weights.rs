@@ -32,7 +32,8 @@ fn check(blob: &[u8]) {
             let mut out = [0u8; Weights::BLOB_LEN + 3];
             assert_eq!(w.write(&mut out), Ok(Weights::BLOB_LEN));
             assert_eq!(&out[..Weights::BLOB_LEN], &want[..]);
-            assert_eq!(w.normalises_exposure(), want[14] == 1);
+            assert_eq!(w.input_mode().byte(), want[14]);
+            assert_eq!(w.normalises_exposure(), want[14] != 0);
             assert!(w.write(&mut out[..Weights::BLOB_LEN - 1]).is_err());
             let f = w.to_float();
             assert!(f.w1.iter().flatten().chain(&f.b1).chain(&f.w2).all(|v| v.is_finite()));

@@ -149,30 +149,45 @@ fn augmentation_adds_changed_copies_and_leaves_the_originals_sampled_as_before()
 }
 
 #[test]
-fn exposure_training_samples_carry_the_frame_gain() {
+fn normalised_training_samples_carry_the_frame_map() {
+    use goji_core::exposure::{Normalisation, normalisation};
+    use goji_core::weights::InputMode;
     let frames = load_frames(&select(dataset(), Split::All).unwrap()).unwrap();
-    let opts = TrainOptions {
-        epochs: 2,
-        pixels_per_image: 300,
-        exposure: true,
-        ..TrainOptions::default()
-    };
-    let samples = sample_frames(&frames, &opts).unwrap();
-    for (f, chunk) in frames.iter().zip(samples.chunks(300)) {
-        let view = goji_sim::tools::train::frame_view(f).unwrap();
-        let gain = goji_core::exposure::gain_q8(&view);
-        assert!(chunk.iter().all(|s| s.gain_q8 == gain), "{}", f.files.name);
+    let mut samples = Vec::new();
+    for mode in [InputMode::Gain, InputMode::Affine] {
+        let opts = TrainOptions {
+            epochs: 2,
+            pixels_per_image: 300,
+            input: mode,
+            ..TrainOptions::default()
+        };
+        samples = sample_frames(&frames, &opts).unwrap();
+        for (f, chunk) in frames.iter().zip(samples.chunks(300)) {
+            let view = goji_sim::tools::train::frame_view(f).unwrap();
+            let n = normalisation(&view, mode);
+            assert!(chunk.iter().all(|s| s.norm == n), "{}", f.files.name);
+            // The affine map lifts a sunken dark end, never lowers one.
+            assert!(n.offset_q8 >= 0, "{n:?}");
+            if mode == InputMode::Gain {
+                assert_eq!(
+                    (n.gain_q8, n.offset_q8),
+                    (goji_core::exposure::gain_q8(&view), 0)
+                );
+            }
+        }
     }
-    // Raw training leaves every gain at unity, so it samples what it always did.
+    // Raw training leaves every map the identity and draws the same pixels.
     let raw = sample_frames(
         &frames,
         &TrainOptions {
-            exposure: false,
-            ..opts
+            epochs: 2,
+            pixels_per_image: 300,
+            input: InputMode::Raw,
+            ..TrainOptions::default()
         },
     )
     .unwrap();
-    assert!(raw.iter().all(|s| s.gain_q8 == 256));
+    assert!(raw.iter().all(|s| s.norm == Normalisation::IDENTITY));
     assert!(
         samples
             .iter()
@@ -252,10 +267,13 @@ fn train_cli_writes_a_valid_blob_and_a_loss_curve() {
         stdout.contains("float") && stdout.contains("fixed"),
         "{stdout}"
     );
-    // By default the net is exposure-normalised, as the built-in one: a version-2 blob says so.
+    // By default the net is affine-normalised, as the built-in one: a version-2 blob says so.
     let bytes = std::fs::read(&blob).unwrap();
     assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), 2);
-    assert!(Weights::parse(&bytes).unwrap().normalises_exposure());
+    assert_eq!(
+        Weights::parse(&bytes).unwrap().input_mode(),
+        goji_core::weights::InputMode::Affine
+    );
     let png = image::open(out.join("w.loss.png")).unwrap();
     assert_eq!((png.width(), png.height()), (640, 360));
     // Only the two files: no temporary left behind.

@@ -1,6 +1,6 @@
 //! `goji train DIR --out FILE`: train the net on a labelled dataset, quantise, report, write.
 
-use goji_core::weights::Weights;
+use goji_core::weights::{InputMode, Weights};
 use goji_sim::tools::images::{Split, load_frames, load_split, select};
 use goji_sim::tools::train::{
     TrainOptions, compare_precision, max_quantisation_error, quantise_trained, sample_frames, train,
@@ -36,12 +36,12 @@ pub struct Args {
     /// saturation, noise) sampled besides it, for a net that holds up under another camera.
     #[arg(long, default_value_t = 0)]
     pub augment: usize,
-    /// Train on exposure-normalised frames (each frame's bright end scaled to one level before
-    /// the net; goji-core's `exposure` module), as the built-in weights are. The blob records it,
-    /// and the detector then normalises every frame the same way. `--exposure false`: a raw net,
-    /// as the paper's.
-    #[arg(long, default_value_t = TrainOptions::default().exposure, action = clap::ArgAction::Set)]
-    pub exposure: bool,
+    /// What the net sees (goji-core's `exposure` module): `affine` (each frame's dark and bright
+    /// ends mapped to fixed levels, as for the built-in weights), `gain` (the bright end alone,
+    /// session 17) or `raw` (the camera's bytes, as the paper's net). The blob records it, and
+    /// the detector then maps every frame the same way.
+    #[arg(long, default_value = "affine", value_parser = parse_input_mode)]
+    pub input: InputMode,
     /// Seed of sampling, augmentation, initial weights and shuffling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -62,7 +62,7 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         pixels_per_image: a.pixels_per_image,
         balanced: a.balanced,
         augment: a.augment,
-        exposure: a.exposure,
+        input: a.input,
         seed: a.seed,
     };
     opts.validate()?;
@@ -173,8 +173,22 @@ pub fn run(a: Args) -> Result<(), ToolError> {
         max_quantisation_error(&net, &weights, &samples),
         rows.iter().map(|r| r.max_grey_diff).max().unwrap_or(0),
         weights.error_bound(),
-        // Each frame's scaled weights are rounded once more, which the bound does not cover.
-        if opts.exposure { " at unity gain" } else { "" }
+        // Each frame's mapped weights are rounded once more, which the bound does not cover.
+        if opts.input == InputMode::Raw {
+            ""
+        } else {
+            " at the identity map"
+        }
     );
     Ok(())
+}
+
+/// `raw`, `gain` or `affine`.
+fn parse_input_mode(s: &str) -> Result<InputMode, String> {
+    match s {
+        "raw" => Ok(InputMode::Raw),
+        "gain" => Ok(InputMode::Gain),
+        "affine" => Ok(InputMode::Affine),
+        _ => Err(format!("unknown input mode {s:?} (raw, gain or affine)")),
+    }
 }

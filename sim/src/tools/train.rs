@@ -11,9 +11,10 @@ use super::ToolError;
 use super::images::Labelled;
 use super::photometric::Photometric;
 use crate::noise::Rng;
+use goji_core::exposure::{Normalisation, normalisation};
 use goji_core::net::{Subsample, classify, neighbourhood, segment};
 use goji_core::otsu;
-use goji_core::weights::{FloatWeights, HIDDEN, INPUTS, Weights};
+use goji_core::weights::{FloatWeights, HIDDEN, INPUTS, InputMode, Weights};
 use goji_core::{FrameView, Geometry, Mask};
 
 /// One training pixel: its 3×3 RGB neighbourhood and its hand label.
@@ -23,16 +24,9 @@ pub struct Sample {
     pub inputs: [u8; INPUTS],
     /// The label: plant (1) or soil (0).
     pub plant: bool,
-    /// Its frame's exposure gain ×256 ([`goji_core::exposure::gain_q8`]; 256 when the net is
-    /// trained on raw bytes): the net sees `inputs · gain_q8 / 256`.
-    pub gain_q8: u16,
-}
-
-impl Sample {
-    /// The gain as the float net applies it.
-    pub fn gain(&self) -> f32 {
-        f32::from(self.gain_q8) / 256.0
-    }
+    /// Its frame's input map ([`goji_core::exposure::normalisation`]; the identity when the net
+    /// is trained on raw bytes): the net sees `inputs · gain + offset`.
+    pub norm: Normalisation,
 }
 
 /// Knobs of [`train`].
@@ -51,9 +45,10 @@ pub struct TrainOptions {
     /// Photometrically changed copies of each frame sampled besides the frame itself
     /// ([`Photometric::draw`]; 0 = the frames as they are).
     pub augment: usize,
-    /// Train on exposure-normalised frames ([`goji_core::exposure`]); the blob says so, and the
-    /// detector then normalises every frame the same way.
-    pub exposure: bool,
+    /// What the net is trained to see ([`goji_core::exposure`]): raw bytes, gain- or
+    /// affine-normalised frames; the blob says so, and the detector then maps every frame the
+    /// same way.
+    pub input: InputMode,
     /// Seed of every random choice.
     pub seed: u64,
 }
@@ -67,7 +62,7 @@ impl Default for TrainOptions {
             pixels_per_image: 2000,
             balanced: true,
             augment: 0,
-            exposure: true,
+            input: InputMode::Affine,
             seed: 1,
         }
     }
@@ -107,27 +102,23 @@ pub fn frame_view(l: &Labelled) -> Result<FrameView<'_>, ToolError> {
 
 /// Samples `count` pixels of one labelled frame into `out`. Balanced: `count/2` plant and the rest
 /// soil, each uniformly with replacement from that class (all from the other class if one is
-/// empty); else uniformly from the frame. `exposure`: the samples carry the frame's gain.
+/// empty); else uniformly from the frame. The samples carry the frame's map for `input`.
 pub fn sample_frame(
     frame: &FrameView,
     plant: &[bool],
     count: usize,
-    (balanced, exposure): (bool, bool),
+    (balanced, input): (bool, InputMode),
     rng: &mut Rng,
     out: &mut Vec<Sample>,
 ) {
     let w = frame.width();
     let n = frame.geometry().pixels().min(plant.len());
-    let gain_q8 = if exposure {
-        goji_core::exposure::gain_q8(frame)
-    } else {
-        goji_core::exposure::UNITY_Q8
-    };
+    let norm = normalisation(frame, input);
     let push = |i: usize, out: &mut Vec<Sample>| {
         out.push(Sample {
             inputs: neighbourhood(frame, i % w, i / w),
             plant: plant.get(i).copied().unwrap_or(false),
-            gain_q8,
+            norm,
         });
     };
     if n == 0 {
@@ -166,7 +157,7 @@ pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sam
             &view,
             &l.plant,
             opts.pixels_per_image,
-            (opts.balanced, opts.exposure),
+            (opts.balanced, opts.input),
             &mut rng,
             &mut out,
         );
@@ -179,7 +170,7 @@ pub fn sample_frames(frames: &[Labelled], opts: &TrainOptions) -> Result<Vec<Sam
                 &copy,
                 &l.plant,
                 opts.pixels_per_image,
-                (opts.balanced, opts.exposure),
+                (opts.balanced, opts.input),
                 &mut rng,
                 &mut out,
             );
@@ -211,7 +202,7 @@ pub fn mean_loss(net: &FloatWeights, samples: &[Sample]) -> f32 {
     let total: f64 = samples
         .iter()
         .map(|s| {
-            let o = net.forward_gain(&s.inputs, s.gain());
+            let o = net.forward_normalised(&s.inputs, s.norm.gain(), s.norm.offset());
             let d = if s.plant { 1.0 } else { 0.0 };
             f64::from(0.5 * (d - o) * (d - o))
         })
@@ -247,9 +238,10 @@ pub fn train(
         let mut total = 0f64;
         for &i in &order {
             let s = &samples[i];
-            let gain = s.gain();
+            // The same map and operation order as `FloatWeights::forward_normalised`.
+            let (gain, offset) = (s.norm.gain(), s.norm.offset());
             for (xf, &b) in x.iter_mut().zip(&s.inputs) {
-                *xf = f32::from(b) / 255.0 * gain;
+                *xf = f32::from(b) / 255.0 * gain + offset / 255.0;
             }
             let mut z2 = net.b2;
             for ((h, (row, &b)), &w2) in hidden
@@ -297,28 +289,24 @@ pub fn train(
     Ok((net, losses))
 }
 
-/// The trained float net in the detector's fixed-point form, marked exposure-normalised when
-/// `opts.exposure` trained it so (the blob `goji train` writes).
+/// The trained float net in the detector's fixed-point form, marked with the input mode
+/// `opts.input` trained it on (the blob `goji train` writes).
 pub fn quantise_trained(
     net: &FloatWeights,
     opts: &TrainOptions,
 ) -> Result<Weights, goji_core::Error> {
-    Ok(Weights::quantise(net)?.with_exposure_normalised(opts.exposure))
+    Ok(Weights::quantise(net)?.with_input_mode(opts.input))
 }
 
-/// The float net's grey image: `round(255·o)` per pixel; `exposure`: with the frame's gain, as
-/// the detector applies it.
-pub fn float_grey(net: &FloatWeights, frame: &FrameView, exposure: bool) -> Vec<u8> {
+/// The float net's grey image: `round(255·o)` per pixel, on the frame mapped for `input` as the
+/// detector maps it.
+pub fn float_grey(net: &FloatWeights, frame: &FrameView, input: InputMode) -> Vec<u8> {
     let (w, h) = (frame.width(), frame.height());
-    let gain = if exposure {
-        f32::from(goji_core::exposure::gain_q8(frame)) / 256.0
-    } else {
-        1.0
-    };
+    let n = normalisation(frame, input);
     let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
         for x in 0..w {
-            let o = net.forward_gain(&neighbourhood(frame, x, y), gain);
+            let o = net.forward_normalised(&neighbourhood(frame, x, y), n.gain(), n.offset());
             out.push((o * 255.0).round().clamp(0.0, 255.0) as u8);
         }
     }
@@ -379,7 +367,7 @@ pub fn compare_precision(
         .map(|l| {
             let view = frame_view(l)?;
             let truth = to_mask(view.geometry(), &l.plant);
-            let fg = float_grey(net, &view, weights.normalises_exposure());
+            let fg = float_grey(net, &view, weights.input_mode());
             let qg = fixed_grey(weights, &view).map_err(|e| ToolError::core(&l.files.image, e))?;
             let max_grey_diff = fg.iter().zip(&qg).map(|(a, b)| a.abs_diff(*b)).max();
             let err = |e| ToolError::core(&l.files.image, e);
@@ -395,18 +383,18 @@ pub fn compare_precision(
 
 /// Largest `|classify(w, x) − round(255·f(x))|` over the samples' inputs.
 pub fn max_quantisation_error(net: &FloatWeights, weights: &Weights, samples: &[Sample]) -> u8 {
-    // The sample's own gain on both sides (unity for raw training). Samples come frame by frame,
-    // so the scaled net is rebuilt only when the gain changes, not per sample.
-    let mut scaled: Option<(u16, Weights)> = None;
+    // The sample's own map on both sides (the identity for raw training). Samples come frame by
+    // frame, so the mapped net is rebuilt only when the map changes, not per sample.
+    let mut scaled: Option<(Normalisation, Weights)> = None;
     samples
         .iter()
         .map(|s| {
-            let f = (net.forward_gain(&s.inputs, s.gain()) * 255.0)
+            let f = (net.forward_normalised(&s.inputs, s.norm.gain(), s.norm.offset()) * 255.0)
                 .round()
                 .clamp(0.0, 255.0) as u8;
             let w = match &scaled {
-                Some((g, w)) if *g == s.gain_q8 => w,
-                _ => &scaled.insert((s.gain_q8, weights.exposed(s.gain_q8))).1,
+                Some((n, w)) if *n == s.norm => w,
+                _ => &scaled.insert((s.norm, weights.normalised(s.norm))).1,
             };
             classify(w, &s.inputs).abs_diff(f)
         })
