@@ -280,6 +280,27 @@ fn train_cli_writes_a_valid_blob_and_a_loss_curve() {
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 2);
 }
 
+#[test]
+fn train_cli_names_a_bad_input_mode_and_writes_nothing() {
+    let out = scratch("train-cli-input");
+    let blob = out.join("w.bin");
+    let o = goji(&[
+        "train",
+        dataset().to_str().unwrap(),
+        "--out",
+        blob.to_str().unwrap(),
+        "--input",
+        "linear",
+    ]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("unknown input mode \"linear\" (raw, gain or affine)"),
+        "{stderr}"
+    );
+    assert!(!blob.exists());
+}
+
 fn check_report(v: &serde_json::Value, n: usize) {
     let obj = v.as_object().unwrap();
     let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();

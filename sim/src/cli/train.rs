@@ -36,9 +36,10 @@ pub struct Args {
     /// saturation, noise) sampled besides it, for a net that holds up under another camera.
     #[arg(long, default_value_t = 0)]
     pub augment: usize,
-    /// What the net sees (goji-core's `exposure` module): `affine` (each frame's dark and bright
-    /// ends mapped to fixed levels, as for the built-in weights), `gain` (the bright end alone,
-    /// session 17) or `raw` (the camera's bytes, as the paper's net). The blob records it, and
+    /// What the net sees (goji-core's `exposure` module): `affine` (each frame's bright end
+    /// scaled to one level and a sunken dark end lifted to another, as for the built-in
+    /// weights), `gain` (the bright end alone, session 17) or `raw` (the camera's bytes, as the
+    /// paper's net). The blob records it, and
     /// the detector then maps every frame the same way.
     #[arg(long, default_value = "affine", value_parser = parse_input_mode)]
     pub input: InputMode,
