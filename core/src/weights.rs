@@ -160,8 +160,9 @@ pub enum InputMode {
     /// Scaled so the bright end sits at [`crate::exposure::TARGET`]
     /// (session 17).
     Gain,
-    /// Scaled like `Gain`, and a dark end below
-    /// [`crate::exposure::LOW_TARGET`] lifted to it (session 18).
+    /// The bright end at [`crate::exposure::TARGET`] as with `Gain`, and a
+    /// dark end below [`crate::exposure::LOW_TARGET`] lifted to it
+    /// (session 18).
     Affine,
 }
 
