@@ -112,16 +112,24 @@ impl FloatWeights {
         self.forward_normalised(inputs, 1.0, 0.0)
     }
 
+    /// The float net's inputs (0..1 at unity) for bytes mapped to
+    /// `gain · x + offset`: the one place the trainer and the float reference
+    /// take them from, so both round alike.
+    pub fn normalised_inputs(inputs: &[u8; INPUTS], gain: f32, offset: f32) -> [f32; INPUTS] {
+        let mut x = [0.0f32; INPUTS];
+        for (xf, &b) in x.iter_mut().zip(inputs) {
+            *xf = f32::from(b) / 255.0 * gain + offset / 255.0;
+        }
+        x
+    }
+
     /// [`Self::forward`] on inputs mapped to `gain · x + offset` (bytes,
     /// unclamped): the float reference of a normalised net
     /// ([`crate::exposure::Normalisation`]). Gain 1 and offset 0 is
     /// [`Self::forward`] bit for bit, and offset 0 is the gain-only map of
     /// session 17 bit for bit.
     pub fn forward_normalised(&self, inputs: &[u8; INPUTS], gain: f32, offset: f32) -> f32 {
-        let mut x = [0.0f32; INPUTS];
-        for (xf, &b) in x.iter_mut().zip(inputs) {
-            *xf = f32::from(b) / 255.0 * gain + offset / 255.0;
-        }
+        let x = Self::normalised_inputs(inputs, gain, offset);
         let mut out = self.b2;
         for ((row, &b), &w2) in self.w1.iter().zip(&self.b1).zip(&self.w2) {
             let z = row.iter().zip(&x).fold(b, |acc, (&w, &xi)| acc + w * xi);

@@ -228,7 +228,6 @@ pub fn train(
     let mut order: Vec<usize> = (0..samples.len()).collect();
     let mut losses = Vec::with_capacity(opts.epochs);
     let (lr, mu) = (opts.learning_rate, opts.momentum);
-    let mut x = [0f32; INPUTS];
     let mut hidden = [0f32; HIDDEN];
     for epoch in 0..opts.epochs {
         for i in (1..order.len()).rev() {
@@ -238,11 +237,7 @@ pub fn train(
         let mut total = 0f64;
         for &i in &order {
             let s = &samples[i];
-            // The same map and operation order as `FloatWeights::forward_normalised`.
-            let (gain, offset) = (s.norm.gain(), s.norm.offset());
-            for (xf, &b) in x.iter_mut().zip(&s.inputs) {
-                *xf = f32::from(b) / 255.0 * gain + offset / 255.0;
-            }
+            let x = FloatWeights::normalised_inputs(&s.inputs, s.norm.gain(), s.norm.offset());
             let mut z2 = net.b2;
             for ((h, (row, &b)), &w2) in hidden
                 .iter_mut()
