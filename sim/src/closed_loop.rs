@@ -411,11 +411,9 @@ pub fn run(
             let sides = det
                 .sides
                 .map(|side| side.and_then(|l| crate::control::ground_line(&l, [true; 4], &level)));
-            // A confident frame whose edges disagree (beside a gap) counts as its better edge.
-            let skewed = gl
-                .is_some()
-                .then(|| controller.skewed_sides(&sides, odo))
-                .flatten();
+            // A confident frame whose edges disagree (beside a gap) counts as its better edge,
+            // or whole where its centre line still agrees with the estimate (a row's end).
+            let skewed = gl.and_then(|g| controller.skewed_sides(&sides, &g, odo));
             let gl = if skewed.is_some() { None } else { gl };
             if gl.is_some()
                 && let [Some(left), Some(right)] = &sides

@@ -297,6 +297,15 @@ pub struct ControlParams {
     /// than 20 px off, mostly beside gaps, had a median of 10.2° (curved seeds 5, 6, 9 at
     /// 1 m/s: 8° flags 91 of 132 of those and 58 of 782 good frames, which count as an edge).
     pub edge_skew_bent: f32,
+    /// Largest angle (rad) between a skewed frame's centre line and the estimate for the frame
+    /// to be used whole when neither of its edges is plausible. A metre or two before a row's
+    /// end (and through a gap on both sides) the last shrubs make both edges converge, 10–17°
+    /// each, while the centre line stays within 2–3° and 2 cm of the row's: refused, the
+    /// robot held course for 1.4 m and stopped 0.6 m short of the end (gaps seed 8 at 1 m/s).
+    pub skew_centre_max_angle: f32,
+    /// Largest distance (m) between such a frame's centre line 2 m ahead and the estimate's.
+    /// Beside a gap on one side the centre line comes 20–40 cm off.
+    pub skew_centre_max_offset: f32,
     /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
     /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
     /// give no corridor (its far end opens), so there the robot holds its course for
@@ -399,6 +408,8 @@ impl Default for ControlParams {
             one_edge_max_offset: 0.2,
             edge_skew_max: 4f32.to_radians(),
             edge_skew_bent: 8f32.to_radians(),
+            skew_centre_max_angle: 4f32.to_radians(),
+            skew_centre_max_offset: 0.1,
             end_share: 0.15,
             end_share_rel: 0.6,
             end_hold_distance: 2.5,
@@ -417,7 +428,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 43] = [
+    pub const NAMES: [&'static str; 45] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -449,6 +460,8 @@ impl ControlParams {
         "one_edge_max_offset",
         "edge_skew_max",
         "edge_skew_bent",
+        "skew_centre_max_angle",
+        "skew_centre_max_offset",
         "end_share",
         "end_share_rel",
         "end_hold_distance",
@@ -496,6 +509,8 @@ impl ControlParams {
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
             "edge_skew_max" => &mut self.edge_skew_max,
             "edge_skew_bent" => &mut self.edge_skew_bent,
+            "skew_centre_max_angle" => &mut self.skew_centre_max_angle,
+            "skew_centre_max_offset" => &mut self.skew_centre_max_offset,
             "end_share" => &mut self.end_share,
             "end_share_rel" => &mut self.end_share_rel,
             "end_hold_distance" => &mut self.end_hold_distance,
@@ -619,6 +634,18 @@ impl ControlParams {
         )?;
         check_range("control.edge_skew_max", self.edge_skew_max, 0.0, 1.5)?;
         check_range("control.edge_skew_bent", self.edge_skew_bent, 0.0, 1.5)?;
+        check_range(
+            "control.skew_centre_max_angle",
+            self.skew_centre_max_angle,
+            0.0,
+            1.5,
+        )?;
+        check_range(
+            "control.skew_centre_max_offset",
+            self.skew_centre_max_offset,
+            0.0,
+            2.0,
+        )?;
         check_range("control.end_share", self.end_share, 0.0, 1.0)?;
         check_range("control.end_share_rel", self.end_share_rel, 0.0, 1.0)?;
         check_range(
@@ -940,11 +967,17 @@ impl Controller {
 
     /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
     /// more than `edge_skew_max` (`edge_skew_bent` on a bend), the one edge to use instead of
-    /// its centre line (`Some([None, None])` when neither edge is plausible); None for a frame
-    /// to use whole.
+    /// its `centre` line (`Some([None, None])` when neither edge nor the centre line is
+    /// plausible); None for a frame to use whole.
+    ///
+    /// Where neither edge is plausible but the centre line is (within `skew_centre_max_angle`
+    /// and `skew_centre_max_offset` of the estimate), the frame is used whole: its edges
+    /// converge on both sides alike, as the last shrubs of a row do seen from a metre or two
+    /// before them, and their bisector is the corridor's centre.
     pub fn skewed_sides(
         &self,
         sides: &[Option<GroundLine>; 2],
+        centre: &GroundLine,
         at: Odometry,
     ) -> Option<[Option<GroundLine>; 2]> {
         let p = &self.params;
@@ -961,24 +994,33 @@ impl Controller {
         if limit <= 0.0 || skew <= limit {
             return None;
         }
-        Some(
-            match (
-                self.plausible_angle(l, true, at),
-                self.plausible_angle(r, false, at),
-            ) {
-                (Some(a), Some(b)) if a <= b => [Some(*l), None],
-                (Some(_), None) => [Some(*l), None],
-                (_, Some(_)) => [None, Some(*r)],
-                (None, None) => [None, None],
-            },
-        )
+        match (
+            self.plausible_angle(l, true, at),
+            self.plausible_angle(r, false, at),
+        ) {
+            (Some(a), Some(b)) if a <= b => Some([Some(*l), None]),
+            (Some(_), None) => Some([Some(*l), None]),
+            (_, Some(_)) => Some([None, Some(*r)]),
+            (None, None) => {
+                let (angle, off) = self.misfit(centre, 0.0, at);
+                let whole =
+                    angle.abs() <= p.skew_centre_max_angle && off.abs() <= p.skew_centre_max_offset;
+                (!whole).then_some([None, None])
+            }
+        }
     }
 
     /// How far a lone edge's direction (rad) and the centre it implies 2 m ahead (m) lie from
     /// the estimate (from straight ahead and the robot's axis before there is one).
     fn edge_misfit(&self, line: &GroundLine, left: bool, at: Odometry) -> (f32, f32) {
+        self.misfit(line, self.edge_shift(left), at)
+    }
+
+    /// How far a line's direction (rad) and its point 2 m ahead, moved `shift` across it (m),
+    /// lie from the estimate (from straight ahead and the robot's axis before there is one).
+    fn misfit(&self, line: &GroundLine, shift: f32, at: Odometry) -> (f32, f32) {
         // The implied centre 2 m ahead, in the capture frame.
-        let centre = (AHEAD, line.y0 + line.slope * AHEAD + self.edge_shift(left));
+        let centre = (AHEAD, line.y0 + line.slope * AHEAD + shift);
         let along = at.yaw + line.slope.atan();
         let (row, off) = match self.fit {
             Some(f) => {
@@ -2024,27 +2066,51 @@ mod tests {
             }
             c
         };
+        // The centre line such a frame gives beside a gap: 20 cm and 3.4° off.
+        let off_centre = edge(0.2, 0.06).unwrap();
         let off = with(0.0);
-        assert_eq!(off.skewed_sides(&[left_skewed, right], o), None, "no check");
-        let c = with(4.0);
-        assert_eq!(c.skewed_sides(&[left, right], o), None, "parallel edges");
         assert_eq!(
-            c.skewed_sides(&[left_skewed, None], o),
+            off.skewed_sides(&[left_skewed, right], &off_centre, o),
+            None,
+            "no check"
+        );
+        let c = with(4.0);
+        assert_eq!(
+            c.skewed_sides(&[left, right], &straight_ahead(), o),
+            None,
+            "parallel edges"
+        );
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, None], &off_centre, o),
             None,
             "one side only"
         );
         assert_eq!(
-            c.skewed_sides(&[left_skewed, right], o),
+            c.skewed_sides(&[left_skewed, right], &off_centre, o),
             Some([None, right])
         );
-        assert_eq!(c.skewed_sides(&[left, right_skewed], o), Some([left, None]));
+        assert_eq!(
+            c.skewed_sides(&[left, right_skewed], &off_centre, o),
+            Some([left, None])
+        );
         // Both 3.4° off the estimate, so both plausible: the left one is kept on a tie.
         let (l, r) = (edge(0.65, 0.06), edge(-0.65, -0.06));
-        assert_eq!(c.skewed_sides(&[l, r], o), Some([l, None]));
-        // Both 7° off: neither edge is used, nor the frame.
+        assert_eq!(c.skewed_sides(&[l, r], &off_centre, o), Some([l, None]));
+        // Both 7° off: neither edge is used, nor the frame, unless its centre line is the
+        // estimate's (both edges turned alike, as the last shrubs before a row's end).
         assert_eq!(
-            c.skewed_sides(&[left_skewed, right_skewed], o),
+            c.skewed_sides(&[left_skewed, right_skewed], &off_centre, o),
             Some([None, None])
+        );
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, right_skewed], &straight_ahead(), o),
+            None
+        );
+        let turned = edge(0.0, 0.08).unwrap();
+        assert_eq!(
+            c.skewed_sides(&[left_skewed, right_skewed], &turned, o),
+            Some([None, None]),
+            "a centre line 4.6° off"
         );
     }
 
@@ -2085,16 +2151,22 @@ mod tests {
             "{}",
             c.turn_seen()
         );
-        // Edges 6° apart: flagged on a straight row (4°), not on this bend (8°).
+        // Edges 6° apart: flagged on a straight row (4°), not on this bend (8°). The frames'
+        // centre line is 50 cm off, so a flagged frame is never used whole.
+        let far = edge(0.5, 0.0).unwrap();
         let six = [edge(0.65, 0.0), edge(-0.65, 6f32.to_radians().tan())];
-        assert_eq!(c.skewed_sides(&six, o), None, "6° on a bend");
+        assert_eq!(c.skewed_sides(&six, &far, o), None, "6° on a bend");
         assert!(
-            tracking().skewed_sides(&six, along(0.0)).is_some(),
+            tracking().skewed_sides(&six, &far, along(0.0)).is_some(),
             "6° straight"
         );
         let ten = [edge(0.65, 0.0), edge(-0.65, 10f32.to_radians().tan())];
-        assert!(c.skewed_sides(&ten, o).is_some(), "10° on a bend");
-        assert_eq!(bent(0.0).skewed_sides(&ten, o), None, "no check on bends");
+        assert!(c.skewed_sides(&ten, &far, o).is_some(), "10° on a bend");
+        assert_eq!(
+            bent(0.0).skewed_sides(&ten, &far, o),
+            None,
+            "no check on bends"
+        );
     }
 
     #[test]
