@@ -8,10 +8,10 @@
 //!    over 32 lanes, shaped for x86 `pmaddwd` and the Cortex-M7's `SMLAD`
 //!    (LLVM uses `pmaddwd` today; on thumbv7em it still emits one `SMLABB`
 //!    per product); `acc = z·255·2^shift1`.
-//! 3. Hidden sigmoid by lookup: `i = round(acc / 2^(shift1 − SIG_STEP_BITS))`,
-//!    clamped to ±[`SIG_HALF_RANGE`], picks `round(32768·σ(i / (255·2^SIG_STEP_BITS)))`
-//!    (capped at 32767) from a table built at compile time: a step of 1/510
-//!    in `z`, saturated beyond |z| ≈ 11.1.
+//! 3. Hidden sigmoid by lookup: `i = round(acc / 2^(shift1 − SIG_STEP_BITS))`
+//!    picks `round(32768·σ(i / (255·2^SIG_STEP_BITS)))` (capped at 32767)
+//!    from a table built at compile time: a step of 1/510 in `z`, saturated
+//!    from [`SIG_SATURATED`] (|z| ≈ 11.09) on, only its negative half stored.
 //! 4. Output: `acc2 = Σ w2[j]·h[j] + b2·2^15` in `i64`.
 //! 5. Grey: the number of compile-time thresholds `logit((g − ½)/255)`,
 //!    g = 1..=255, that `acc2` reaches — exactly `round(255·σ(z2))` of the
@@ -55,8 +55,9 @@
 //!   `SMLABB`/`SMLATT`; rows converted once per frame row (no per-pixel
 //!   gather), two units × two pixels per pass. About 39 KB of stack (each
 //!   of the 3 window rows at both lane parities, for `MAX_WIDTH`). On the
-//!   M7 (QEMU instruction count, built-in net) 205 M instructions per
-//!   full frame and 57 M half, against 312 M and 79 M for the wide path
+//!   M7 (QEMU instruction count, built-in net) 219 M instructions per
+//!   full frame and 62 M half (206 M and 58 M with the whole sigmoid
+//!   table), against 312 M and 79 M for the wide path
 //!   there. Safe Rust cannot reach `SMLAD` (two MACs per instruction):
 //!   LLVM's ARM parallel-DSP pass only pairs single-use `i16` loads, at
 //!   most 16 per basic block, which rules out sharing loaded weights
@@ -69,13 +70,24 @@ use crate::{Error, FrameView, MAX_WIDTH};
 /// Fractional bits of the hidden table's index beyond `1/255`: the table
 /// step in `z` is `1 / (255·2^SIG_STEP_BITS)`.
 pub const SIG_STEP_BITS: u32 = 1;
-/// Table entries either side of zero: `σ` at `SIG_HALF_RANGE` steps
-/// (z ≈ 11.1) already rounds to 32768, so clamping there loses nothing.
-pub const SIG_HALF_RANGE: i32 = 5660;
-const SIG_LEN: usize = 2 * SIG_HALF_RANGE as usize + 1;
+/// The first table index at which `σ` has saturated: `32768·σ(−m/510)`
+/// rounds to 0 from here on, and `32768·σ(m/510)` to 32768, capped at 32767
+/// (z ≈ 11.09), so clamping there loses nothing.
+pub const SIG_SATURATED: u32 = 5657;
+const SIG_LEN: usize = SIG_SATURATED as usize + 1;
 
-/// `round(32768·σ(z_i))`, capped at 32767, for `z_i = (i − SIG_HALF_RANGE)/510`.
-static SIGMOID_Q15: [i16; SIG_LEN] = sigmoid_table();
+/// `round(32768·σ(−m/510))` for `m = 0..=SIG_SATURATED`: the negative half of
+/// the table, and through `σ(z) = 1 − σ(−z)` the positive half too (no entry
+/// is a rounding tie; tested against `libm`). The Cortex-M7 looks up this
+/// half alone: 11 KB less of the 128 KiB flash, which had run out, for about
+/// 5 instructions more a lookup (and a table that fits a 16 KB D-cache).
+static SIGMOID_NEG_Q15: [i16; SIG_LEN] = sigmoid_table();
+/// The whole table, `round(32768·σ(j/510))` capped at 32767 for
+/// `j = −SIG_SATURATED..=SIG_SATURATED` at index `j + SIG_SATURATED`, built
+/// from the half: the host's lookup, one load after a clamp (the half cost
+/// the host's net 21 % more instructions).
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
+static SIGMOID_Q15: [i16; 2 * SIG_LEN - 1] = whole_table(&SIGMOID_NEG_Q15);
 /// `round(2^31·logit((g + ½)/255))` for g = 0..=254: output grey `g + 1`
 /// starts there.
 static GREY_THRESHOLDS: [i64; 255] = grey_thresholds();
@@ -283,11 +295,41 @@ impl Kernel {
     }
 }
 
-/// Q15 sigmoid of a table index in steps of `1/(255·2^SIG_STEP_BITS)`.
+/// Q15 sigmoid of a table index in steps of `1/(255·2^SIG_STEP_BITS)`:
+/// `round(32768·σ(i/510))` capped at 32767, for any `i`. Both lookups are
+/// compiled and tested on every target.
 #[inline(always)]
 fn sigmoid(i: i32) -> i16 {
-    let i = i.clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
-    SIGMOID_Q15.get(i as usize).copied().unwrap_or(0)
+    #[cfg(target_arch = "arm")]
+    {
+        sigmoid_half(i)
+    }
+    #[cfg(not(target_arch = "arm"))]
+    {
+        sigmoid_whole(i)
+    }
+}
+
+/// [`sigmoid`] from the half table.
+#[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+#[inline(always)]
+fn sigmoid_half(i: i32) -> i16 {
+    // The positive side stops one entry short of saturation, where
+    // 32768 − low is already the cap, 32767, so it needs no check of its own;
+    // the bound is one the optimiser sees, so the lookup needs none either.
+    let bound = SIG_SATURATED - 1 + ((i as u32) >> 31);
+    let m = i.unsigned_abs().min(bound);
+    let low = i32::from(SIGMOID_NEG_Q15.get(m as usize).copied().unwrap_or(0));
+    (if i > 0 { 32768 - low } else { low }) as i16
+}
+
+/// [`sigmoid`] from the whole table.
+#[cfg_attr(target_arch = "arm", allow(dead_code))]
+#[inline(always)]
+fn sigmoid_whole(i: i32) -> i16 {
+    let r = SIG_SATURATED as i32;
+    let j = i.clamp(-r, r) + r;
+    SIGMOID_Q15.get(j as usize).copied().unwrap_or(0)
 }
 
 /// The host kernel path (x86-64 and anything not ARM); compiled (and tested)
@@ -664,9 +706,7 @@ fn eval(weights: &Weights, x: &[i16; LANES]) -> u8 {
     let mut acc2 = i64::from(weights.b2) << 15;
     for (&a, &w2) in acc.iter().zip(&weights.w2) {
         // |a| < 2^28, so neither the add nor the shift can overflow.
-        let i = ((a + half) >> drop).clamp(-SIG_HALF_RANGE, SIG_HALF_RANGE) + SIG_HALF_RANGE;
-        let h = SIGMOID_Q15.get(i as usize).copied().unwrap_or(0);
-        acc2 += i64::from(w2) * i64::from(h);
+        acc2 += i64::from(w2) * i64::from(sigmoid((a + half) >> drop));
     }
     grey(acc2, weights.shift2)
 }
@@ -810,12 +850,24 @@ const fn round_const(v: f64) -> i64 {
 
 const fn sigmoid_table() -> [i16; SIG_LEN] {
     let mut t = [0i16; SIG_LEN];
-    let mut i = 0;
-    while i < SIG_LEN {
-        let z = (i as f64 - SIG_HALF_RANGE as f64) / (255.0 * (1u32 << SIG_STEP_BITS) as f64);
-        let q = round_const(32768.0 / (1.0 + exp_const(-z)));
-        t[i] = if q > 32767 { 32767 } else { q as i16 };
-        i += 1;
+    let mut m = 0;
+    while m < SIG_LEN {
+        let z = -(m as f64) / (255.0 * (1u32 << SIG_STEP_BITS) as f64);
+        // σ(z) <= ½ here, so q <= 16384.
+        t[m] = round_const(32768.0 / (1.0 + exp_const(-z))) as i16;
+        m += 1;
+    }
+    t
+}
+
+const fn whole_table(half: &[i16; SIG_LEN]) -> [i16; 2 * SIG_LEN - 1] {
+    let mut t = [0i16; 2 * SIG_LEN - 1];
+    let mut m = 0;
+    while m < SIG_LEN {
+        let low = half[m];
+        t[SIG_LEN - 1 - m] = low;
+        t[SIG_LEN - 1 + m] = if low == 0 { 32767 } else { 32768 - low as i32 } as i16;
+        m += 1;
     }
     t
 }
@@ -881,18 +933,35 @@ mod tests {
     }
 
     #[test]
-    fn sigmoid_table_matches_libm() {
-        for (i, &q) in SIGMOID_Q15.iter().enumerate() {
-            let z = (i as f64 - f64::from(SIG_HALF_RANGE)) / 510.0;
-            let want = libm::round(32768.0 / (1.0 + libm::exp(-z))).min(32767.0) as i16;
-            assert_eq!(q, want, "entry {i}");
+    fn sigmoid_matches_libm() {
+        // Every index of the whole range, both halves, and past both ends.
+        let r = SIG_SATURATED as i32;
+        let mut last = i16::MIN;
+        for i in -r - 50..=r + 50 {
+            let z = f64::from(i) / 510.0;
+            let exact = 32768.0 / (1.0 + libm::exp(-z));
+            let want = libm::round(exact).min(32767.0) as i16;
+            assert_eq!(sigmoid_half(i), want, "index {i}, half table");
+            assert_eq!(sigmoid_whole(i), want, "index {i}, whole table");
+            // No rounding ties, where σ(z) = 1 − σ(−z) would not carry over.
+            assert!(
+                (exact - libm::floor(exact) - 0.5).abs() > 1e-6,
+                "tie at {i}"
+            );
+            assert!(sigmoid(i) >= last, "monotone at {i}");
+            last = sigmoid(i);
         }
-        // The ends are saturated, so clamping the index there loses nothing.
-        assert_eq!(SIGMOID_Q15[0], 0);
-        assert_eq!(SIGMOID_Q15[SIG_LEN - 1], 32767);
-        let beyond = f64::from(SIG_HALF_RANGE) / 510.0;
-        assert!(32768.0 / (1.0 + libm::exp(-beyond)) >= 32767.5);
-        assert!(SIGMOID_Q15.windows(2).all(|p| p[0] <= p[1]));
+        // Saturated exactly from SIG_SATURATED on, so clamping there loses
+        // nothing; and any index is taken.
+        assert_eq!(SIGMOID_NEG_Q15[SIG_LEN - 1], 0);
+        assert_eq!(SIGMOID_NEG_Q15[SIG_LEN - 2], 1);
+        assert_eq!(sigmoid(0), 16384);
+        for i in [i32::MIN, i32::MIN + 1, -1 << 20, -r - 1] {
+            assert_eq!((sigmoid_half(i), sigmoid_whole(i)), (0, 0), "{i}");
+        }
+        for i in [r - 1, r, 1 << 20, i32::MAX] {
+            assert_eq!((sigmoid_half(i), sigmoid_whole(i)), (32767, 32767), "{i}");
+        }
     }
 
     #[test]
