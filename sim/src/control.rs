@@ -299,12 +299,13 @@ pub struct ControlParams {
     pub edge_skew_bent: f32,
     /// Largest angle (rad) between a skewed frame's centre line and the estimate for the frame
     /// to be used whole when neither of its edges is plausible. A metre or two before a row's
-    /// end (and through a gap on both sides) the last shrubs make both edges converge, 10–17°
-    /// each, while the centre line stays within 2–3° and 2 cm of the row's: refused, the
-    /// robot held course for 1.4 m and stopped 0.6 m short of the end (gaps seed 8 at 1 m/s).
+    /// end (and through a gap on both sides) the last shrubs make both edges converge, 12–17°
+    /// each, while the centre line stays within 2.7° and 8 cm of the estimate: refused, the
+    /// robot held course for 1.5 m and stopped 0.6 m before the row counted as completed
+    /// (gaps seed 8 at 1 m/s).
     pub skew_centre_max_angle: f32,
     /// Largest distance (m) between such a frame's centre line 2 m ahead and the estimate's.
-    /// Beside a gap on one side the centre line comes 20–40 cm off.
+    /// Beside a gap on one side the centre line comes 15–40 cm off.
     pub skew_centre_max_offset: f32,
     /// Plant share of the frame (the net's) below which the view is emptying: the row's end is
     /// near (mid-row 0.2–0.4; a gap on one side about 0.2). The last metres before the end
