@@ -960,10 +960,24 @@ impl Controller {
 
     /// A plausible lone edge's angle off the estimate (rad, unsigned); None if implausible.
     fn plausible_angle(&self, line: &GroundLine, left: bool, at: Odometry) -> Option<f32> {
-        let (angle, off) = self.edge_misfit(line, left, at);
         let p = &self.params;
-        (angle.abs() <= p.one_edge_max_angle && off.abs() <= p.one_edge_max_offset)
-            .then_some(angle.abs())
+        let shift = self.edge_shift(left);
+        self.agreeing_angle(line, shift, at, p.one_edge_max_angle, p.one_edge_max_offset)
+    }
+
+    /// A line's angle off the estimate (rad, unsigned) where it runs within `max_angle` of it
+    /// and its point 2 m ahead, moved `shift` across it, lies within `max_offset` (m) of it;
+    /// None otherwise.
+    fn agreeing_angle(
+        &self,
+        line: &GroundLine,
+        shift: f32,
+        at: Odometry,
+        max_angle: f32,
+        max_offset: f32,
+    ) -> Option<f32> {
+        let (angle, off) = self.misfit(line, shift, at);
+        (angle.abs() <= max_angle && off.abs() <= max_offset).then_some(angle.abs())
     }
 
     /// For a confident frame whose two edges (`sides`: left, right) disagree in direction by
@@ -1002,19 +1016,17 @@ impl Controller {
             (Some(a), Some(b)) if a <= b => Some([Some(*l), None]),
             (Some(_), None) => Some([Some(*l), None]),
             (_, Some(_)) => Some([None, Some(*r)]),
-            (None, None) => {
-                let (angle, off) = self.misfit(centre, 0.0, at);
-                let whole =
-                    angle.abs() <= p.skew_centre_max_angle && off.abs() <= p.skew_centre_max_offset;
-                (!whole).then_some([None, None])
-            }
+            (None, None) => self
+                .agreeing_angle(
+                    centre,
+                    0.0,
+                    at,
+                    p.skew_centre_max_angle,
+                    p.skew_centre_max_offset,
+                )
+                .is_none()
+                .then_some([None, None]),
         }
-    }
-
-    /// How far a lone edge's direction (rad) and the centre it implies 2 m ahead (m) lie from
-    /// the estimate (from straight ahead and the robot's axis before there is one).
-    fn edge_misfit(&self, line: &GroundLine, left: bool, at: Odometry) -> (f32, f32) {
-        self.misfit(line, self.edge_shift(left), at)
     }
 
     /// How far a line's direction (rad) and its point 2 m ahead, moved `shift` across it (m),
