@@ -3,9 +3,10 @@
 //! true errors at that moment. For finding where error and contacts come from.
 //!
 //! `cargo run --release -p goji-sim --example loop_diag -- PRESET SEED SPEED LENGTH [THREADS]`
-//! (env `FRAMES=1` prints every frame; otherwise a summary of measurement bias and noise, and
-//! the cross-track error per metre beside the free corridor's offset from the midline;
-//! `TUNE=name=value,…` sets controller tunings).
+//! (env `FRAMES=1` prints every frame, `STEPS=1` the truth, the estimate and the command every
+//! 0.1 s; always a summary of measurement bias and noise, and per metre the cross-track error
+//! beside the free corridor's offset from the midline, the estimate's error and the robot's
+//! distance from its estimate; `TUNE=name=value,…` sets controller tunings).
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
 use goji_sim::render::Frame;
@@ -19,6 +20,11 @@ struct Diag {
     /// Per metre of row (by the body's x): (max |cross-track|, sum |cross-track|, steps,
     /// sum of signed cross-track, sum of the free-corridor centre's offset from the midline).
     per_metre: Vec<(f32, f32, u32, f32, f32)>,
+    /// Per metre of row: (sum |estimate − truth| of the offset, sum |estimated offset|, steps
+    /// with an estimate): what the estimate gets wrong against how the robot follows it.
+    est_metre: Vec<(f32, f32, u32)>,
+    /// Over the row: (sum of estimate − truth, sum of the estimated offset), signed.
+    est_signed: (f32, f32),
     /// The free corridor's centre minus the planting midline (m), every 0.1 m of x from 0.
     free_offset: Vec<f32>,
     frames: bool,
@@ -42,6 +48,32 @@ impl LoopObserver for Diag {
     fn on_step(&mut self, s: &StepRecord) {
         self.last = Some(*s);
         let m = s.pose.position.x.max(0.0) as usize;
+        if std::env::var_os("STEPS").is_some() && (s.t * 100.0).round() as i32 % 10 == 0 {
+            println!(
+                "step t {:.1} x {:.2} ct {:+.3} he {:+.2}° est {:?} cmd ω {:+.4} v {:.2} yaw_rate {:+.4}",
+                s.t,
+                s.pose.position.x,
+                s.cross_track,
+                s.heading_error.to_degrees(),
+                s.estimate.map(|(e, h)| (
+                    (e * 1000.0).round() / 1000.0,
+                    (h.to_degrees() * 100.0).round() / 100.0
+                )),
+                s.command.yaw_rate,
+                s.command.speed,
+                s.pose.yaw_rate
+            );
+        }
+        if let Some((e, _)) = s.estimate {
+            if self.est_metre.len() <= m {
+                self.est_metre.resize(m + 1, (0.0, 0.0, 0));
+            }
+            if let Some(b) = self.est_metre.get_mut(m) {
+                *b = (b.0 + (e - s.cross_track).abs(), b.1 + e.abs(), b.2 + 1);
+            }
+            self.est_signed.0 += e - s.cross_track;
+            self.est_signed.1 += e;
+        }
         if self.per_metre.len() <= m {
             self.per_metre.resize(m + 1, (0.0, 0.0, 0, 0.0, 0.0));
         }
@@ -207,19 +239,40 @@ fn main() {
         (sh / n).sqrt().to_degrees()
     );
     println!(
-        "per metre of row (cm): max |cross-track| / mean |cross-track| / mean cross-track / free centre − midline"
+        "per metre of row (cm): max |cross-track| / mean |cross-track| / mean cross-track / free centre − midline / mean |estimate − truth| / mean |estimated offset|"
     );
     for (m, &(max, sum, n, signed, free)) in d.per_metre.iter().enumerate() {
         if n > 0 {
             let k = 100.0 / n as f32;
+            let (ee, eo, en) = d.est_metre.get(m).copied().unwrap_or_default();
+            let ke = 100.0 / en.max(1) as f32;
             println!(
-                "  {m:3} m  {:5.1} / {:4.1} / {:+5.1} / {:+5.1}",
+                "  {m:3} m  {:5.1} / {:4.1} / {:+5.1} / {:+5.1} / {:4.1} / {:4.1}",
                 max * 100.0,
                 sum * k,
                 signed * k,
-                free * k
+                free * k,
+                ee * ke,
+                eo * ke
             );
         }
     }
+    let (ee, eo, en) = d
+        .est_metre
+        .iter()
+        .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    let ke = 100.0 / en.max(1) as f32;
+    let (signed, steps) = d
+        .per_metre
+        .iter()
+        .fold((0.0, 0), |a, b| (a.0 + b.3, a.1 + b.2));
+    println!(
+        "whole row: mean cross-track {:+.2} cm, mean |estimate − truth| {:.2} cm ({:+.2} signed), mean |estimated offset| {:.2} cm ({:+.2} signed)",
+        signed * 100.0 / steps.max(1) as f32,
+        ee * ke,
+        d.est_signed.0 * ke,
+        eo * ke,
+        d.est_signed.1 * ke
+    );
     println!("{}", serde_json::to_string(&s).expect("json"));
 }

@@ -126,6 +126,10 @@ pub struct StepRecord {
     pub curvature: Option<f32>,
     /// The curvature it holds while the row's far end is open (1/m).
     pub held_curvature: Option<f32>,
+    /// The estimate's (offset, heading) of the robot when it gave the command (m, rad; + =
+    /// left), to set against `cross_track` and `heading_error`: their difference is what the
+    /// estimate gets wrong, the rest is how the robot follows it.
+    pub estimate: Option<(f32, f32)>,
 }
 
 /// One camera frame, for recorders.
@@ -500,6 +504,7 @@ pub fn run(
         } else {
             controller.command(odo)
         };
+        let estimate = controller.errors(odo);
         if controller.gate() != gate {
             gate = controller.gate();
             if gate == Gate::Stopped && pose.position.x < row_length - END_ZONE_M {
@@ -551,6 +556,7 @@ pub fn run(
             gate,
             curvature: controller.curvature(),
             held_curvature: controller.frozen_curvature(),
+            estimate,
         });
 
         if gate == Gate::RowEnd && after.speed.abs() < 0.02 {

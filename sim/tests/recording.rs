@@ -25,6 +25,8 @@ fn tmp(name: &str) -> PathBuf {
 struct Counting {
     inner: LoopRecorder,
     steps: usize,
+    /// Steps at which the controller had an estimate.
+    estimated: usize,
     frames: usize,
     low: usize,
     events: usize,
@@ -36,6 +38,7 @@ impl LoopObserver for Counting {
     }
     fn on_step(&mut self, s: &StepRecord) {
         self.steps += 1;
+        self.estimated += usize::from(s.estimate.is_some());
         self.inner.on_step(s);
     }
     fn on_frame_stages(&mut self, r: &FrameRecord, f: &Frame, ws: &Workspace) {
@@ -66,12 +69,14 @@ fn a_closed_loop_recording_has_one_row_per_step_and_frame() {
     let mut obs = Counting {
         inner: LoopRecorder::new(rec),
         steps: 0,
+        estimated: 0,
         frames: 0,
         low: 0,
         events: 0,
     };
     let s = closed_loop::run(&sc, &closed_loop::default_weights(), &cfg, &mut obs).unwrap();
-    let (steps, frames, low, events) = (obs.steps, obs.frames, obs.low, obs.events);
+    let (steps, estimated, frames, low, events) =
+        (obs.steps, obs.estimated, obs.frames, obs.low, obs.events);
     obs.inner.finish().unwrap();
     assert_eq!(frames, s.frames as usize);
     assert!(frames > 10 && steps > 100, "{frames} frames, {steps} steps");
@@ -105,6 +110,18 @@ fn a_closed_loop_recording_has_one_row_per_step_and_frame() {
         "metrics/heading_error_deg",
     ] {
         assert_eq!(c.rows(e, SIM_TIME), steps, "{e} on sim_time");
+        assert_eq!(c.rows(e, FRAME), 0, "{e} not on frame");
+    }
+    // The controller's belief beside the truth, from its first estimate on.
+    assert!(
+        estimated > steps / 2,
+        "{estimated} of {steps} steps estimated"
+    );
+    for e in [
+        "metrics/estimate/cross_track_m",
+        "metrics/estimate/heading_error_deg",
+    ] {
+        assert_eq!(c.rows(e, SIM_TIME), estimated, "{e} on sim_time");
         assert_eq!(c.rows(e, FRAME), 0, "{e} not on frame");
     }
     // Gate changes, contacts and the end, plus one warning per frame without a line.

@@ -158,8 +158,17 @@ pub fn blueprint(timeline: &str) -> Blueprint {
         )
     };
     let metrics: ContainerLike = Grid::new([
-        plot("cross-track (m)", &["/metrics/cross_track_m"]),
-        plot("heading error (°)", &["/metrics/heading_error_deg"]),
+        plot(
+            "cross-track (m)",
+            &["/metrics/cross_track_m", "/metrics/estimate/cross_track_m"],
+        ),
+        plot(
+            "heading error (°)",
+            &[
+                "/metrics/heading_error_deg",
+                "/metrics/estimate/heading_error_deg",
+            ],
+        ),
         plot(
             "line error (px)",
             &["/metrics/line_error_px", "/metrics/offset_err_px"],
@@ -290,6 +299,16 @@ impl Recorder {
             "metrics/heading_error_deg",
             "heading error (°)",
             [80, 160, 255],
+        )?;
+        series(
+            "metrics/estimate/cross_track_m",
+            "estimated cross-track (m)",
+            [255, 170, 170],
+        )?;
+        series(
+            "metrics/estimate/heading_error_deg",
+            "estimated heading error (°)",
+            [170, 210, 255],
         )?;
         series("metrics/fitness", "fitness (IoU)", [255, 200, 0])?;
         series("metrics/confidence", "confidence", [120, 255, 120])?;

@@ -289,6 +289,15 @@ impl LoopObserver for LoopRecorder {
                 "heading_error_deg",
                 f64::from(step.heading_error.to_degrees()),
             )?;
+            // What the controller believes beside the truth: the gap between them is the
+            // estimate's error, the rest is how the robot follows it.
+            if let Some((offset, heading)) = step.estimate {
+                rec.scalar("estimate/cross_track_m", f64::from(offset))?;
+                rec.scalar(
+                    "estimate/heading_error_deg",
+                    f64::from(heading.to_degrees()),
+                )?;
+            }
             rec.scalar("speed_m_s", f64::from(step.pose.speed))?;
             rec.scalar("command/speed_m_s", f64::from(step.command.speed))?;
             rec.scalar("command/yaw_rate_rad_s", f64::from(step.command.yaw_rate))
