@@ -12,22 +12,35 @@ use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserv
 use goji_sim::render::Frame;
 use goji_sim::scenario::{Scenario, ScenarioOptions};
 
+/// One metre of row (by the body's x), summed over its physics steps.
+#[derive(Default, Clone, Copy)]
+struct Metre {
+    max: f32,
+    /// Sums of |cross-track| and of the signed cross-track.
+    abs: f32,
+    signed: f32,
+    steps: u32,
+    /// Sum of the free-corridor centre's offset from the midline.
+    free: f32,
+    /// Sums of |estimate − truth| and of the signed, of |estimated offset| and of the signed,
+    /// over the `estimated` steps: what the estimate gets wrong against how the robot follows it.
+    est_err: f32,
+    est_err_signed: f32,
+    est_off: f32,
+    est_off_signed: f32,
+    estimated: u32,
+}
+
 #[derive(Default)]
 struct Diag {
     last: Option<StepRecord>,
     /// (true offset, measured offset, true heading, measured heading) per confident frame.
     pairs: Vec<(f32, f32, f32, f32)>,
-    /// Per metre of row (by the body's x): (max |cross-track|, sum |cross-track|, steps,
-    /// sum of signed cross-track, sum of the free-corridor centre's offset from the midline).
-    per_metre: Vec<(f32, f32, u32, f32, f32)>,
-    /// Per metre of row: (sum |estimate − truth| of the offset, sum |estimated offset|, steps
-    /// with an estimate): what the estimate gets wrong against how the robot follows it.
-    est_metre: Vec<(f32, f32, u32)>,
-    /// Over the row: (sum of estimate − truth, sum of the estimated offset), signed.
-    est_signed: (f32, f32),
+    per_metre: Vec<Metre>,
     /// The free corridor's centre minus the planting midline (m), every 0.1 m of x from 0.
     free_offset: Vec<f32>,
     frames: bool,
+    steps: bool,
     /// Frame numbers saved as /tmp/loop-diag-NNNN.png (env `DUMP=first-last`).
     dump: (u32, u32),
 }
@@ -48,7 +61,7 @@ impl LoopObserver for Diag {
     fn on_step(&mut self, s: &StepRecord) {
         self.last = Some(*s);
         let m = s.pose.position.x.max(0.0) as usize;
-        if std::env::var_os("STEPS").is_some() && (s.t * 100.0).round() as i32 % 10 == 0 {
+        if self.steps && (s.t * 100.0).round() as i32 % 10 == 0 {
             println!(
                 "step t {:.1} x {:.2} ct {:+.3} he {:+.2}° est {:?} cmd ω {:+.4} v {:.2} yaw_rate {:+.4}",
                 s.t,
@@ -64,18 +77,8 @@ impl LoopObserver for Diag {
                 s.pose.yaw_rate
             );
         }
-        if let Some((e, _)) = s.estimate {
-            if self.est_metre.len() <= m {
-                self.est_metre.resize(m + 1, (0.0, 0.0, 0));
-            }
-            if let Some(b) = self.est_metre.get_mut(m) {
-                *b = (b.0 + (e - s.cross_track).abs(), b.1 + e.abs(), b.2 + 1);
-            }
-            self.est_signed.0 += e - s.cross_track;
-            self.est_signed.1 += e;
-        }
         if self.per_metre.len() <= m {
-            self.per_metre.resize(m + 1, (0.0, 0.0, 0, 0.0, 0.0));
+            self.per_metre.resize(m + 1, Metre::default());
         }
         let free = self
             .free_offset
@@ -83,14 +86,18 @@ impl LoopObserver for Diag {
             .copied()
             .unwrap_or(0.0);
         if let Some(b) = self.per_metre.get_mut(m) {
-            let e = s.cross_track.abs();
-            *b = (
-                b.0.max(e),
-                b.1 + e,
-                b.2 + 1,
-                b.3 + s.cross_track,
-                b.4 + free,
-            );
+            b.max = b.max.max(s.cross_track.abs());
+            b.abs += s.cross_track.abs();
+            b.signed += s.cross_track;
+            b.steps += 1;
+            b.free += free;
+            if let Some((e, _)) = s.estimate {
+                b.est_err += (e - s.cross_track).abs();
+                b.est_err_signed += e - s.cross_track;
+                b.est_off += e.abs();
+                b.est_off_signed += e;
+                b.estimated += 1;
+            }
         }
     }
 
@@ -212,6 +219,7 @@ fn main() {
     }
     let mut d = Diag {
         frames: std::env::var_os("FRAMES").is_some(),
+        steps: std::env::var_os("STEPS").is_some(),
         dump: std::env::var("DUMP")
             .ok()
             .and_then(|d| {
@@ -241,38 +249,39 @@ fn main() {
     println!(
         "per metre of row (cm): max |cross-track| / mean |cross-track| / mean cross-track / free centre − midline / mean |estimate − truth| / mean |estimated offset|"
     );
-    for (m, &(max, sum, n, signed, free)) in d.per_metre.iter().enumerate() {
-        if n > 0 {
-            let k = 100.0 / n as f32;
-            let (ee, eo, en) = d.est_metre.get(m).copied().unwrap_or_default();
-            let ke = 100.0 / en.max(1) as f32;
+    for (m, b) in d.per_metre.iter().enumerate() {
+        if b.steps > 0 {
+            let k = 100.0 / b.steps as f32;
+            let ke = 100.0 / b.estimated.max(1) as f32;
             println!(
                 "  {m:3} m  {:5.1} / {:4.1} / {:+5.1} / {:+5.1} / {:4.1} / {:4.1}",
-                max * 100.0,
-                sum * k,
-                signed * k,
-                free * k,
-                ee * ke,
-                eo * ke
+                b.max * 100.0,
+                b.abs * k,
+                b.signed * k,
+                b.free * k,
+                b.est_err * ke,
+                b.est_off * ke
             );
         }
     }
-    let (ee, eo, en) = d
-        .est_metre
-        .iter()
-        .fold((0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
-    let ke = 100.0 / en.max(1) as f32;
-    let (signed, steps) = d
-        .per_metre
-        .iter()
-        .fold((0.0, 0), |a, b| (a.0 + b.3, a.1 + b.2));
+    let row = d.per_metre.iter().fold(Metre::default(), |a, b| Metre {
+        signed: a.signed + b.signed,
+        steps: a.steps + b.steps,
+        est_err: a.est_err + b.est_err,
+        est_err_signed: a.est_err_signed + b.est_err_signed,
+        est_off: a.est_off + b.est_off,
+        est_off_signed: a.est_off_signed + b.est_off_signed,
+        estimated: a.estimated + b.estimated,
+        ..a
+    });
+    let ke = 100.0 / row.estimated.max(1) as f32;
     println!(
         "whole row: mean cross-track {:+.2} cm, mean |estimate − truth| {:.2} cm ({:+.2} signed), mean |estimated offset| {:.2} cm ({:+.2} signed)",
-        signed * 100.0 / steps.max(1) as f32,
-        ee * ke,
-        d.est_signed.0 * ke,
-        eo * ke,
-        d.est_signed.1 * ke
+        row.signed * 100.0 / row.steps.max(1) as f32,
+        row.est_err * ke,
+        row.est_err_signed * ke,
+        row.est_off * ke,
+        row.est_off_signed * ke
     );
     println!("{}", serde_json::to_string(&s).expect("json"));
 }
