@@ -53,6 +53,13 @@ fn bench(c: &mut Criterion) {
         let cfg = EdgeConfig::DEFAULT;
         b.iter(|| edge_fit(black_box(&soil), black_box(&guess), &cfg))
     });
+    c.bench_function("edge_fit_far_quadratic_416x208", |b| {
+        let cfg = EdgeConfig {
+            far_quadratic: true,
+            ..EdgeConfig::DEFAULT
+        };
+        b.iter(|| edge_fit(black_box(&soil), black_box(&guess), &cfg))
+    });
     c.bench_function("iou_416x208", |b| {
         b.iter(|| iou(black_box(&index), black_box(&guess)))
     });

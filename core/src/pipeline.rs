@@ -68,6 +68,19 @@ impl DetectorConfig {
         edges: Some(EdgeConfig::DEFAULT),
         ..DetectorConfig::PAPER
     };
+    /// [`DetectorConfig::DEFAULT`] for driving: the far vertex from a
+    /// quadratic fit of each edge ([`EdgeConfig::far_quadratic`]), so the
+    /// four points bend with the row instead of lying on one chord. For a
+    /// controller that models what is left of the fit's bias on a bend (as
+    /// goji-sim's closed loop does); a still frame's line angle is about as
+    /// good without it (session 21, sim/README.md).
+    pub const DRIVING: DetectorConfig = DetectorConfig {
+        edges: Some(EdgeConfig {
+            far_quadratic: true,
+            ..EdgeConfig::DEFAULT
+        }),
+        ..DetectorConfig::DEFAULT
+    };
 
     pub fn validate(&self) -> Result<(), Error> {
         self.ga.validate()?;

@@ -22,8 +22,11 @@ pub fn weights() -> Weights {
 /// pipeline (`full`); the same with the stride-2 net (`half`: a quarter of
 /// the net's work, each sample fills its 2×2 block); and `fast`, the
 /// stride-2 net plus the GA's suggested early stop (30 generations without
-/// a 0.1 % IoU gain), the cheapest configuration for a board.
-pub const CONFIGS: [(&str, DetectorConfig); 3] = [
+/// a 0.1 % IoU gain), the cheapest configuration for a board; and
+/// `driving`, `DetectorConfig::DRIVING` (the far vertex from a quadratic
+/// edge fit, as goji-sim's closed loop drives), so that its 128-bit
+/// arithmetic is checked bit for bit on the board too.
+pub const CONFIGS: [(&str, DetectorConfig); 4] = [
     ("full", DetectorConfig::DEFAULT),
     ("half", HALF),
     (
@@ -36,6 +39,7 @@ pub const CONFIGS: [(&str, DetectorConfig); 3] = [
             ..HALF
         },
     ),
+    ("driving", DetectorConfig::DRIVING),
 ];
 
 const HALF: DetectorConfig = DetectorConfig {

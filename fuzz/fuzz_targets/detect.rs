@@ -112,6 +112,8 @@ fn config_from(inp: &mut Input) -> DetectorConfig {
                 merge_gap: g,
                 iterations: inp.u8() % 12,
                 min_points_div: inp.u8(),
+                far_quadratic: inp.u8() % 2 == 1,
+                far_max_shift: inp.u8(),
             }),
         };
     }

@@ -41,20 +41,21 @@ pub struct ChordBias {
 }
 
 impl ChordBias {
-    /// Models the detector's straight fits for `camera` (in the robot's level frame, image of the
+    /// Models the detector's fits for `camera` (in the robot's level frame, image of the
     /// detector's size) on a row whose edges lie `half_width` either side of a centre through the
-    /// body origin, bending at [`MODEL_CURVATURE`].
-    pub fn of(camera: &Camera, half_width: f32) -> ChordBias {
-        Self::model(camera, half_width, MODEL_CURVATURE)
+    /// body origin, bending at [`MODEL_CURVATURE`]. `far_quadratic` as the detector's
+    /// [`goji_core::edges::EdgeConfig::far_quadratic`]: the far vertex from a quadratic fit.
+    pub fn of(camera: &Camera, half_width: f32, far_quadratic: bool) -> ChordBias {
+        Self::model(camera, half_width, MODEL_CURVATURE, far_quadratic)
     }
 
     /// [`ChordBias::of`] modelled at curvature `k` (1/m, not 0).
-    fn model(camera: &Camera, half_width: f32, k: f32) -> ChordBias {
+    fn model(camera: &Camera, half_width: f32, k: f32, far_quadratic: bool) -> ChordBias {
         let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
         let curve = |x: f32| 0.5 * k * x * x;
         // Each side's edge in the image: rows where it is on the ground and inside the frame.
-        let fit_side = |offset: f32| -> Option<(f32, f32)> {
-            let mut sums = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let fit_side = |offset: f32| -> Option<SideModel> {
+            let mut points = Vec::new();
             for row in 0..h {
                 let v = row as f32 + 0.5;
                 let Some(g) = camera.ground_point(w as f32 * 0.5, v, 0.0) else {
@@ -66,40 +67,32 @@ impl ChordBias {
                 let Some((u, _)) = camera.project(Vec3::new(g.x, offset + curve(g.x), 0.0)) else {
                     continue;
                 };
-                if !(0.0..w as f32).contains(&u) {
-                    continue;
+                if (0.0..w as f32).contains(&u) {
+                    points.push((f64::from(v), f64::from(u)));
                 }
-                let (v, u) = (f64::from(v), f64::from(u));
-                sums = (
-                    sums.0 + 1.0,
-                    sums.1 + v,
-                    sums.2 + u,
-                    sums.3 + v * v,
-                    sums.4 + v * u,
-                );
             }
-            let (n, sv, su, svv, svu) = sums;
-            let den = n * svv - sv * sv;
-            (n >= 2.0 && den > 1e-9).then(|| {
-                let a = (n * svu - sv * su) / den;
-                (a as f32, ((su - a * sv) / n) as f32)
-            })
+            SideModel::fit(&points, far_quadratic)
         };
         let (left, right) = (fit_side(half_width), fit_side(-half_width));
         let rows = goji_core::line::NavLine::vertex_rows(h);
         let mut out = ChordBias::default();
         let lines = [
-            left.zip(right)
-                .map(|(l, r)| (0.5 * (l.0 + r.0), 0.5 * (l.1 + r.1), 0.0)),
-            left.map(|l| (l.0, l.1, half_width)),
-            right.map(|r| (r.0, r.1, -half_width)),
+            left.as_ref()
+                .zip(right.as_ref())
+                .map(|(l, r)| (vec![l, r], 0.0)),
+            left.as_ref().map(|l| (vec![l], half_width)),
+            right.as_ref().map(|r| (vec![r], -half_width)),
         ];
         for ((table, len), line) in out.table.iter_mut().zip(&mut out.len).zip(lines) {
-            let Some((a, b, offset)) = line else { continue };
+            let Some((sides, offset)) = line else {
+                continue;
+            };
             // Far rows first in the image; nearest first in the table.
-            for &row in rows.iter().rev() {
+            for (vertex, &row) in rows.iter().enumerate().rev() {
                 let v = f32::from(row) + 0.5;
-                let Some(g) = camera.ground_point(a * v + b, v, 0.0) else {
+                let Some(g) =
+                    camera.ground_point(SideModel::mean_col(&sides, v, vertex == 0), v, 0.0)
+                else {
                     continue;
                 };
                 if !(RANGE.0..RANGE.1).contains(&g.x) {
@@ -153,6 +146,99 @@ impl ChordBias {
     }
 }
 
+/// One side's edge as the detector fits it (least squares in the image, column on row): a
+/// straight line, and with the far-vertex option a quadratic used at the top vertex row.
+#[derive(Debug, Clone)]
+struct SideModel {
+    /// Column = a·v + b.
+    line: (f32, f32),
+    /// Column = c0 + c1·v + c2·v², and the topmost row fitted (along the tangent above it).
+    quad: Option<([f64; 3], f64)>,
+}
+
+impl SideModel {
+    /// The fits through (row, column) `points`; `None` if they do not determine a line.
+    fn fit(points: &[(f64, f64)], far_quadratic: bool) -> Option<SideModel> {
+        let (mut n, mut sv, mut su, mut svv, mut svu) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+        for &(v, u) in points {
+            (n, sv, su, svv, svu) = (n + 1.0, sv + v, su + u, svv + v * v, svu + v * u);
+        }
+        let den = n * svv - sv * sv;
+        if n < 2.0 || den <= 1e-9 {
+            return None;
+        }
+        let a = (n * svu - sv * su) / den;
+        let quad = far_quadratic
+            .then(|| Self::quadratic(points))
+            .flatten()
+            .zip(points.first().map(|p| p.0));
+        Some(SideModel {
+            line: (a as f32, ((su - a * sv) / n) as f32),
+            quad,
+        })
+    }
+
+    /// Least-squares `[c0, c1, c2]` by Gauss–Jordan on the normal equations (positive definite
+    /// for three rows or more, so no pivoting); `None` if singular.
+    fn quadratic(points: &[(f64, f64)]) -> Option<[f64; 3]> {
+        let mut m = [[0.0f64; 4]; 3];
+        for &(v, u) in points {
+            let p = [1.0, v, v * v];
+            for (row, &pi) in m.iter_mut().zip(&p) {
+                for (x, &pj) in row.iter_mut().zip(&p) {
+                    *x += pi * pj;
+                }
+                row[3] += pi * u;
+            }
+        }
+        for i in 0..3 {
+            let pivot = m[i];
+            if pivot[i].abs() < 1e-9 {
+                return None;
+            }
+            for (j, row) in m.iter_mut().enumerate() {
+                if j != i {
+                    let f = row[i] / pivot[i];
+                    for (x, &p) in row.iter_mut().zip(&pivot) {
+                        *x -= f * p;
+                    }
+                }
+            }
+        }
+        Some([0, 1, 2].map(|i| m[i][3] / m[i][i]))
+    }
+
+    /// The mean column of `sides` at row `v` as the detector's line: the mean straight line, and
+    /// at the far vertex the quadratics' shift from it (one side's own; of two, the smaller when
+    /// both move the same way, else none; see `goji_core::edges`).
+    fn mean_col(sides: &[&SideModel], v: f32, far: bool) -> f32 {
+        let n = sides.len().max(1) as f32;
+        let (a, b) = sides
+            .iter()
+            .fold((0.0, 0.0), |(a, b), s| (a + s.line.0, b + s.line.1));
+        // The mean line's coefficients, then its column (as the detector's centre line).
+        let straight = (a / n) * v + b / n;
+        if !far {
+            return straight;
+        }
+        let shift = |s: &SideModel| {
+            let (c, first) = s.quad?;
+            let (v, b) = (f64::from(v), f64::from(v).max(first));
+            let quad = c[0] + c[1] * b + c[2] * b * b + (c[1] + 2.0 * c[2] * b) * (v - b);
+            Some(quad - f64::from(s.line.0 * v as f32 + s.line.1))
+        };
+        let shift = match sides {
+            [one] => shift(one).unwrap_or(0.0),
+            [l, r] => match (shift(l), shift(r)) {
+                (Some(l), Some(r)) if l.signum() == r.signum() => l.signum() * l.abs().min(r.abs()),
+                _ => 0.0,
+            },
+            _ => 0.0,
+        };
+        straight + shift as f32
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,7 +260,7 @@ mod tests {
     /// scales with the curvature.
     #[test]
     fn chords_sit_inside_the_bend_at_mid_range() {
-        let bias = ChordBias::of(&camera(), 0.65);
+        let bias = ChordBias::of(&camera(), 0.65, false);
         for side in [Side::Centre, Side::Left, Side::Right] {
             let at = |x| bias.at(side, x, 0.01);
             // A left bend (κ > 0): mid-range points of a chord lie left of the curve (inside),
@@ -190,17 +276,43 @@ mod tests {
     #[test]
     fn the_bias_is_linear_in_curvature() {
         let cam = camera();
-        let unit = ChordBias::of(&cam, 0.65);
-        // Modelled at a 40 m radius instead of 100 m, per unit of curvature.
-        let sharp = ChordBias::model(&cam, 0.65, 0.025);
-        for side in [Side::Centre, Side::Left, Side::Right] {
-            for x in [0.8, 1.5, 2.5, 4.0] {
-                let (a, b) = (unit.at(side, x, 1.0), sharp.at(side, x, 1.0));
-                assert!(
-                    (a - b).abs() < 0.15 * a.abs() + 0.05,
-                    "{side:?} at {x} m: {a} vs {b}"
-                );
+        for far_quadratic in [false, true] {
+            let unit = ChordBias::of(&cam, 0.65, far_quadratic);
+            // Modelled at a 40 m radius instead of 100 m, per unit of curvature.
+            let sharp = ChordBias::model(&cam, 0.65, 0.025, far_quadratic);
+            for side in [Side::Centre, Side::Left, Side::Right] {
+                for x in [0.8, 1.5, 2.5, 4.0] {
+                    let (a, b) = (unit.at(side, x, 1.0), sharp.at(side, x, 1.0));
+                    assert!(
+                        (a - b).abs() < 0.15 * a.abs() + 0.05,
+                        "{side:?} at {x} m: {a} vs {b}"
+                    );
+                }
             }
+        }
+    }
+
+    /// The quadratic's far vertex follows the bend better than the chord's, the same way, and
+    /// the nearer vertices are the straight fit's in both.
+    #[test]
+    fn a_quadratic_far_vertex_is_less_biased() {
+        let cam = camera();
+        let (chord, quad) = (
+            ChordBias::of(&cam, 0.65, false),
+            ChordBias::of(&cam, 0.65, true),
+        );
+        for side in [Side::Centre, Side::Left, Side::Right] {
+            let i = side as usize;
+            let (c, q) = (&chord.table[i], &quad.table[i]);
+            assert_eq!(chord.len[i], 4);
+            assert_eq!(c[..3], q[..3], "{side:?}");
+            // The far vertex (6.6 m): outside the bend, by about 9 cm per 0.01 1/m as a chord.
+            assert!(c[3].1 < -8.0, "{side:?}: {:?}", c[3]);
+            assert!(
+                q[3].1 > 0.8 * c[3].1 && q[3].1 < 0.3 * c[3].1,
+                "{side:?}: {:?}",
+                q[3]
+            );
         }
     }
 
@@ -208,7 +320,7 @@ mod tests {
     fn a_camera_that_sees_no_ground_gives_no_correction() {
         let mut cam = camera();
         cam.pose.pitch = -30f32.to_radians();
-        let bias = ChordBias::of(&cam, 0.65);
+        let bias = ChordBias::of(&cam, 0.65, false);
         assert_eq!(bias, ChordBias::default());
         assert_eq!(bias.at(Side::Centre, 2.0, 0.02), 0.0);
     }

@@ -40,7 +40,7 @@ pub struct LoopConfig {
     pub camera_hz: f32,
     /// Time from capture to the detection reaching the controller (s); rounded to steps.
     pub latency_s: f32,
-    /// Detector configuration.
+    /// Detector configuration (default `DetectorConfig::DRIVING`: the far vertex follows a bend).
     pub detector: DetectorConfig,
     /// Renderer settings (threads; noise seed and motion are set per frame).
     pub render: RenderOptions,
@@ -65,7 +65,7 @@ impl Default for LoopConfig {
             physics_hz: 100.0,
             camera_hz: 10.0,
             latency_s: 0.1,
-            detector: DetectorConfig::DEFAULT,
+            detector: DetectorConfig::DRIVING,
             render: RenderOptions::default(),
             exposure_s: Some(1.0 / 250.0),
             robot: RobotParams::default(),
@@ -316,6 +316,7 @@ pub fn run(
     controller.set_chord_bias(crate::chord::ChordBias::of(
         &robot.camera_in_level_frame(0.0, 0.0)?,
         cfg.control.half_width,
+        cfg.detector.edges.is_some_and(|e| e.far_quadratic),
     ));
     let mut ws = Box::new(Workspace::new());
     let mut ga_rng = SplitMix64::new(mix64(scenario.seed ^ 0x6A_0001));

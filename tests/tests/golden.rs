@@ -40,6 +40,19 @@ fn leaning_corridor_paper() {
     );
 }
 
+/// The driving configuration (its far vertex from a quadratic edge fit in
+/// 128-bit integers) on the leaning corridor: straight edges, so the four
+/// points stay on one line. Bent edges on the board: the firmware's
+/// `driving` runs.
+#[test]
+fn leaning_corridor_driving() {
+    let data = corridor_frame((235.0, 285.0), (60.0, 240.0), 2);
+    assert_eq!(
+        detect(&data, &DetectorConfig::DRIVING, 7),
+        GOLDEN_LEANING_DRIVING
+    );
+}
+
 #[test]
 fn flat_frame_has_no_line() {
     let data = vec![128u8; WIDTH * HEIGHT * 3];
@@ -49,3 +62,4 @@ fn flat_frame_has_no_line() {
 
 const GOLDEN_STRAIGHT_DEFAULT: &str = "oct=11505,15117,17654,20227,22796,3826,6411,8955 line=13312,13312,13312,13312 fit=36398/36445 conf=254 gens=250 evals=10917 otsu=124/65118 plant=50099 soil=36427 ok";
 const GOLDEN_LEANING_PAPER: &str = "oct=14058,17839,17463,15991,15634,6096,6472,11795 line=15949,14629,11232,10865 fit=22414/24870 conf=192 gens=250 evals=10897 otsu=101/65450 plant=62694 soil=23826 ok";
+const GOLDEN_LEANING_DRIVING: &str = "oct=15011,18247,17288,16347,15375,3817,7568,11279 line=16633,14289,11944,9600 fit=23797/23848 conf=253 gens=250 evals=10955 otsu=127/65010 plant=62701 soil=23820 ok";

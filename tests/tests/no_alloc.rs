@@ -47,7 +47,11 @@ fn a_whole_detection_allocates_nothing() {
     ];
     let weights = Weights::colour_rule();
     let mut ws = Box::new(Workspace::new());
-    let configs = [DetectorConfig::DEFAULT, DetectorConfig::PAPER];
+    let configs = [
+        DetectorConfig::DEFAULT,
+        DetectorConfig::PAPER,
+        DetectorConfig::DRIVING,
+    ];
     let mut results = Vec::with_capacity(frames.len() * configs.len());
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for data in &frames {

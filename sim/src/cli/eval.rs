@@ -19,7 +19,7 @@ pub struct Args {
     /// Print one JSON object (with --config both: {"paper":{…},"default":{…}}).
     #[arg(long)]
     pub json: bool,
-    /// Pipeline: default, paper or both (side by side).
+    /// Pipeline: default, paper, driving (the closed loop's) or both (paper and default side by side).
     #[arg(long, default_value = "default")]
     pub config: String,
     /// Frames: all, train or test (the last two from split.json).

@@ -428,7 +428,9 @@ pub enum ConfigChoice {
     Default,
     /// `DetectorConfig::PAPER`.
     Paper,
-    /// Both, side by side.
+    /// `DetectorConfig::DRIVING`: what the closed loop drives with.
+    Driving,
+    /// Paper and default, side by side.
     Both,
 }
 
@@ -438,9 +440,10 @@ impl std::str::FromStr for ConfigChoice {
         match s {
             "default" => Ok(ConfigChoice::Default),
             "paper" => Ok(ConfigChoice::Paper),
+            "driving" => Ok(ConfigChoice::Driving),
             "both" => Ok(ConfigChoice::Both),
             _ => Err(ToolError::Option(format!(
-                "--config must be default, paper or both, got {s:?}"
+                "--config must be default, paper, driving or both, got {s:?}"
             ))),
         }
     }
@@ -452,6 +455,7 @@ impl ConfigChoice {
         match self {
             ConfigChoice::Default => vec![("default", DetectorConfig::DEFAULT)],
             ConfigChoice::Paper => vec![("paper", DetectorConfig::PAPER)],
+            ConfigChoice::Driving => vec![("driving", DetectorConfig::DRIVING)],
             ConfigChoice::Both => vec![
                 ("paper", DetectorConfig::PAPER),
                 ("default", DetectorConfig::DEFAULT),
