@@ -92,19 +92,20 @@ printf '  %-44s %8s B  (of a %s B stack region)\n' "stack high-water (painted st
 printf '  %-44s %8d B  %10s  goal 512 KiB  %s\n' "RAM in all: static + stack high-water" \
     "$ram_all" "$(kib $ram_all)" "$(verdict $ram_all $((512 * 1024)))"
 
-echo "  per frame and config (full = DetectorConfig::DEFAULT, half = the same with Subsample::Half;"
+echo "  per frame and config (full = DetectorConfig::DEFAULT, half = the same with Subsample::Half,"
+echo "  fast = half with the GA's early stop, driving = DetectorConfig::DRIVING;"
 echo "  QEMU -icount shift=0: timer ticks x 40 = instructions; 1 insn = 1 cycle @ 480 MHz):"
 while read -r idx name insns; do
     check "$insns" $((33 * 480000))
     ms=$(awk -v i="$insns" 'BEGIN { printf "%.2f", i / 480000 }')
-    printf '    frame %-3s %-5s %12d insns  %8s ms  goal 33 ms  %s\n' "$idx" "$name" "$insns" "$ms" \
+    printf '    frame %-3s %-7s %12d insns  %8s ms  goal 33 ms  %s\n' "$idx" "$name" "$insns" "$ms" \
         "$(verdict "$insns" $((33 * 480000)))"
 done < <(sed -n 's/^frame \([0-9]*\) \([a-z]*\) insns: \([0-9]*\).*/\1 \2 \3/p' "$log")
 # Mean per configuration.
 sed -n 's/^frame [0-9]* \([a-z]*\) insns: \([0-9]*\).*/\1 \2/p' "$log" | awk '
     { n[$1]++; s[$1] += $2; if (!($1 in order)) { order[$1] = ++k; names[k] = $1 } }
     END { for (i = 1; i <= k; i++) { c = names[i]; m = s[c] / n[c];
-          printf "    mean  %-5s %12.0f insns  %8.2f ms  (%d frames)\n", c, m, m / 480000, n[c] } }'
+          printf "    mean  %-7s %12.0f insns  %8.2f ms  (%d frames)\n", c, m, m / 480000, n[c] } }'
 
 sed -n 's/^stage /    stage /p; s/^calibration: /  calibration: /p' "$log"
 grep -E '^result:' "$log" | sed 's/^/  /' || true

@@ -40,9 +40,9 @@ pub struct EdgeConfig {
     /// below the rows seen swings with its curvature term).
     pub far_quadratic: bool,
     /// The quadratic's far vertex stays within this (px) of the straight
-    /// fit's. A garden's bends (radius ≥ 30 m) move it 4 px at most for the
-    /// simulated camera; more is the quadratic following a gap or a row's
-    /// end beyond the last shrubs.
+    /// fit's. For the simulated camera a 30 m bend moves it about 5 px; much
+    /// more is the quadratic following a gap or the headland past a row's
+    /// end (4 px clipped the gain on bends; sim/README.md, session 21).
     pub far_max_shift: u8,
 }
 
@@ -266,7 +266,9 @@ impl Line {
     }
 }
 
-/// `x = (c0 + c1·row + c2·row²) / d` by Cramer's rule on the normal equations.
+/// `x = (c0 + c1·row + c2·row²) / d` by Cramer's rule on the normal
+/// equations. The power sums fit an `i64` (Σ row⁴ < 1.3·10¹³) and every
+/// product below stays under 2¹¹² (the `i128` limit is 2¹²⁷).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 struct Quadratic {
     c: [i128; 3],

@@ -431,6 +431,14 @@ fn eval_json_follows_the_schema() {
     let o = goji(&["eval", d, "--config", "both"]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("paper") && text.contains("default") && text.contains("median"));
+    // The closed loop's configuration alone, and a name that is none of them.
+    let o = goji(&["eval", d, "--json", "--config", "driving"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    check_report(&serde_json::from_slice(&o.stdout).unwrap(), 4);
+    let o = goji(&["eval", d, "--config", "fast"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("default, paper, driving or both"), "{err}");
 }
 
 #[test]
