@@ -623,6 +623,14 @@ mod tests {
         assert_eq!(f.line.expect("joined").cols_q6, [199 * 64 + 32; 4]);
     }
 
+    /// The default edge reading with the far vertex's quadratic off or on.
+    fn far(on: bool) -> EdgeConfig {
+        EdgeConfig {
+            far_quadratic: on,
+            ..EdgeConfig::DEFAULT
+        }
+    }
+
     #[test]
     fn the_far_vertex_follows_a_bend_with_far_quadratic() {
         // Both edges bend by 0.003·(207 − y)² px: 128.5 px at the top row.
@@ -633,14 +641,10 @@ mod tests {
             (l.ceil() as i32, r.ceil() as i32)
         });
         let guide = Octagon::from_px([0, 415, 415, 415, 415, 0, 0, 0]);
-        let straight = EdgeConfig {
-            far_quadratic: false,
-            ..EdgeConfig::DEFAULT
-        };
+        let straight = far(false);
         let curved = EdgeConfig {
-            far_quadratic: true,
             far_max_shift: 255,
-            ..EdgeConfig::DEFAULT
+            ..far(true)
         };
         let (s, q) = (
             edge_fit(&m, &guide, &straight).line.unwrap(),
@@ -674,17 +678,9 @@ mod tests {
             (100 + y as i32 / 4, 300 + (0.01 * open * open) as i32)
         });
         let guide = Octagon::from_px([0, 415, 415, 415, 415, 0, 0, 0]);
-        let straight = EdgeConfig {
-            far_quadratic: false,
-            ..EdgeConfig::DEFAULT
-        };
-        let curved = EdgeConfig {
-            far_quadratic: true,
-            ..EdgeConfig::DEFAULT
-        };
         let (s, q) = (
-            edge_fit(&m, &guide, &straight),
-            edge_fit(&m, &guide, &curved),
+            edge_fit(&m, &guide, &far(false)),
+            edge_fit(&m, &guide, &far(true)),
         );
         // The right side's own line follows its bend at the far vertex …
         let (sr, qr) = (s.right.line(208).unwrap(), q.right.line(208).unwrap());
