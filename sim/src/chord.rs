@@ -210,7 +210,8 @@ impl SideModel {
 
     /// The mean column of `sides` at row `v` as the detector's line: the mean straight line, and
     /// at the far vertex the quadratics' shift from it (one side's own; of two, the smaller when
-    /// both move the same way, else none; see `goji_core::edges`).
+    /// both move the same way, else none; see `goji_core::edges`). `far_max_shift` is not
+    /// modelled: at [`MODEL_CURVATURE`] the shift is about 1.5 px, well inside it.
     fn mean_col(sides: &[&SideModel], v: f32, far: bool) -> f32 {
         let n = sides.len().max(1) as f32;
         let (a, b) = sides
