@@ -1,9 +1,9 @@
 //! The detector allocates nothing: a counting global allocator sees zero
-//! allocations during whole detections (DEFAULT and PAPER configurations,
-//! good and bad frames).
+//! allocations during whole detections (DEFAULT, PAPER and DRIVING
+//! configurations, good and bad frames).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use goji_core::rng::SplitMix64;
 use goji_core::weights::Weights;
@@ -12,13 +12,28 @@ use goji_tests::corridor_frame;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread: the test harness's own thread may allocate while this test
+    // runs (a global count failed CI once with 4 such allocations).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// This thread's allocations so far.
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn count() {
+    // `try_with`: a thread's last frees and allocations may come after its
+    // locals are gone.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
 
 #[allow(unsafe_code)]
 // SAFETY: forwards every call to `System` unchanged; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as ours.
         unsafe { System.alloc(layout) }
     }
@@ -27,7 +42,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as ours.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -53,7 +68,7 @@ fn a_whole_detection_allocates_nothing() {
         DetectorConfig::DRIVING,
     ];
     let mut results = Vec::with_capacity(frames.len() * configs.len());
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for data in &frames {
         for cfg in &configs {
             let frame = FrameView::new(data, WIDTH, HEIGHT).expect("frame");
@@ -64,11 +79,11 @@ fn a_whole_detection_allocates_nothing() {
             results.push(ws.detect(&weights, &frame, cfg, &mut rng, warm.as_ref()));
         }
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(after - before, 0, "allocations during detection");
     assert!(results.iter().all(Result::is_ok), "{results:?}");
     // The allocator does count: this must register.
     let v = std::hint::black_box(vec![1u8; 10]);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > after);
+    assert!(allocations() > after);
     drop(v);
 }
