@@ -147,7 +147,7 @@ impl LoopObserver for Diag {
                 r.detection.octagon.x.map(|v| v / 64),
             );
             println!(
-                "      cmd κ {:+.4}/m est {:?} held {:?} truth cols {:?} detected {:?}",
+                "      cmd κ {:+.4}/m est {:?} held {:?} truth cols {:?} detected {:?} sides {:?} inliers {:?}",
                 s.command.yaw_rate / s.command.speed.max(1e-3),
                 s.curvature.map(|k| (k * 1e4).round() / 1e4),
                 s.held_curvature.map(|k| (k * 1e4).round() / 1e4),
@@ -155,7 +155,11 @@ impl LoopObserver for Diag {
                     .iter()
                     .map(|p| p.col.round() as i32)
                     .collect::<Vec<_>>(),
-                r.detection.line.cols_q6.map(|c| c / 64)
+                r.detection.line.cols_q6.map(|c| c / 64),
+                r.detection
+                    .sides
+                    .map(|l| l.map(|l| l.cols_q6.map(|c| c / 64))),
+                r.detection.evidence.edge_inliers
             );
         }
     }
