@@ -24,8 +24,7 @@ fn allocations() -> usize {
 }
 
 fn count() {
-    // `try_with`: a thread's last frees and allocations may come after its
-    // locals are gone.
+    // `try_with`, so that the allocator can never panic.
     let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
 }
 
