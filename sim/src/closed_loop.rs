@@ -333,6 +333,7 @@ pub fn run(
 
     let mut pending: VecDeque<(u64, Measurement, Odometry)> = VecDeque::new();
     let mut odo = Odometry::default();
+    let mut rate_loop = crate::control::RateLoop::default();
     let mut acc = Accumulator::new();
     let mut warm: Option<Octagon> = None;
     let mut frames = 0u32;
@@ -503,7 +504,13 @@ pub fn run(
         let command = if step < settle_steps {
             Command::default()
         } else {
-            controller.command(odo)
+            rate_loop.drive(
+                controller.command(odo),
+                controller.curvature(),
+                pose.yaw_rate,
+                &cfg.control,
+                dt,
+            )
         };
         let estimate = controller.errors(odo);
         if controller.gate() != gate {

@@ -370,6 +370,9 @@ pub struct ControlParams {
     /// Off by default: at 1 m/s it lowers the straight rows' max (session 11), at 0.3 m/s it
     /// is neutral and doubles one cloudy row's heading RMS (session 14, sim/README.md).
     pub start_ramp: f32,
+    /// Seconds of driving over which [`RateLoop`] measures the platform's turning efficiency;
+    /// 0 turns it off (as before session 23).
+    pub rate_window: f32,
 }
 
 /// The share of the steering command at the first estimate when `start_ramp` is set.
@@ -423,13 +426,14 @@ impl Default for ControlParams {
             far_open_release: 0.5,
             far_open_blind: 5.0,
             start_ramp: 0.0,
+            rate_window: 5.0,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 45] = [
+    pub const NAMES: [&'static str; 46] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -475,6 +479,7 @@ impl ControlParams {
         "far_open_release",
         "far_open_blind",
         "start_ramp",
+        "rate_window",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -524,6 +529,7 @@ impl ControlParams {
             "far_open_release" => &mut self.far_open_release,
             "far_open_blind" => &mut self.far_open_blind,
             "start_ramp" => &mut self.start_ramp,
+            "rate_window" => &mut self.rate_window,
             "gate_reset" | "parked_reset" => {
                 let (what, count) = if name == "gate_reset" {
                     ("control.gate_reset", &mut self.gate_reset)
@@ -669,6 +675,7 @@ impl ControlParams {
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
+        check_range("control.rate_window", self.rate_window, 0.0, 600.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -1403,6 +1410,72 @@ impl Controller {
     }
 }
 
+/// The platform's turning efficiency, learned from a gyro, and the share of the bend it costs.
+///
+/// A skid-steer platform turns less than it is told (its wheels slip sideways), so a robot that
+/// follows its row estimate by pure pursuit alone sits outside every bend: 1.2–1.7 cm on curved
+/// rows (sim/README.md, Session 20). This loop compares the yaw rate the drive was given with
+/// the one the gyro measures (a least-squares ratio over the last `rate_window` seconds) and adds
+/// only what the *estimated row's* curvature needs on top: `v · κ · (1/η − 1)`. It leaves the
+/// corrections alone. A full rate loop (integral on the yaw-rate error) also sped up every
+/// correction by 1/η; on straight rows that followed the estimate's wander more closely and cost
+/// 0.1 cm of mean cross-track (Session 23). Integral action on the estimated offset fed the
+/// estimate's wander into the steering (Session 20).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RateLoop {
+    /// Σ given · measured and Σ given², forgetting over `rate_window` (rad²/s).
+    given_measured: f32,
+    given_sq: f32,
+    /// The yaw rate given to the drive last step, which the gyro now measures.
+    given: f32,
+}
+
+/// Least Σ given² (rad²/s) for a ratio: a yaw rate of 0.01 rad/s held for a second.
+const RATE_EVIDENCE: f32 = 1e-4;
+/// The efficiency is taken within these bounds; one below means the platform turns short.
+const EFFICIENCY_RANGE: (f32, f32) = (0.5, 1.0);
+
+impl RateLoop {
+    /// The command to drive this step: the controller's `cmd`, plus the bend's share of the
+    /// turn deficit for the estimate's `curvature`; `measured` is the gyro's yaw rate now (the
+    /// last command's result).
+    pub fn drive(
+        &mut self,
+        cmd: Command,
+        curvature: Option<f32>,
+        measured: f32,
+        p: &ControlParams,
+        dt: f32,
+    ) -> Command {
+        if p.rate_window <= 0.0 {
+            return cmd;
+        }
+        let keep = (-dt / p.rate_window).exp();
+        self.given_measured = keep * self.given_measured + self.given * measured * dt;
+        self.given_sq = keep * self.given_sq + self.given * self.given * dt;
+        let out = Command {
+            speed: cmd.speed,
+            yaw_rate: (cmd.yaw_rate + cmd.speed * curvature.unwrap_or(0.0) * self.deficit())
+                .clamp(-p.max_yaw_rate, p.max_yaw_rate),
+        };
+        self.given = out.yaw_rate;
+        out
+    }
+
+    /// The turning efficiency measured so far (achieved / given), 1 until there is evidence.
+    pub fn efficiency(&self) -> f32 {
+        if self.given_sq < RATE_EVIDENCE {
+            return 1.0;
+        }
+        (self.given_measured / self.given_sq).clamp(EFFICIENCY_RANGE.0, EFFICIENCY_RANGE.1)
+    }
+
+    /// The share of a bend's yaw rate added for the efficiency: 1/η − 1.
+    fn deficit(&self) -> f32 {
+        1.0 / self.efficiency() - 1.0
+    }
+}
+
 /// Yaw rate that puts the robot on the circle through the row point `look-ahead` metres ahead
 /// along the estimated curve.
 fn pure_pursuit(fit: &RowFit, now: Odometry, speed: f32, p: &ControlParams) -> f32 {
@@ -1700,6 +1773,49 @@ mod tests {
                 assert!(x > speed * 25.0, "made progress: {x}");
             }
         }
+    }
+
+    #[test]
+    fn the_rate_loop_learns_the_turn_deficit_and_adds_it_on_bends_only() {
+        // A platform that turns 0.85 of what it is told, as RobotParams::default's; the gyro
+        // reads last step's result. The controller asks 0.02 rad/s at 1 m/s on a bend of
+        // 0.02 1/m.
+        let p = ControlParams::default();
+        assert_eq!(p.rate_window, 5.0);
+        let dt = 0.01;
+        let cmd = Command {
+            speed: 1.0,
+            yaw_rate: 0.02,
+        };
+        let mut rl = RateLoop::default();
+        assert_eq!(rl.efficiency(), 1.0, "no evidence yet");
+        let mut measured = 0.0;
+        for _ in 0..3000 {
+            measured = 0.85 * rl.drive(cmd, Some(0.02), measured, &p, dt).yaw_rate;
+        }
+        assert!((rl.efficiency() - 0.85).abs() < 1e-3, "{}", rl.efficiency());
+        assert!((measured - 0.02).abs() < 1e-4, "achieved {measured}");
+        // A correction on a straight estimate passes unchanged, and so does everything with the
+        // loop off.
+        let turn = Command {
+            speed: 1.0,
+            yaw_rate: -0.05,
+        };
+        assert_eq!(rl.drive(turn, Some(0.0), 0.0, &p, dt), turn);
+        let off = ControlParams {
+            rate_window: 0.0,
+            ..p
+        };
+        assert_eq!(
+            RateLoop::default().drive(cmd, Some(0.02), 0.0, &off, dt),
+            cmd
+        );
+        // A platform that does not turn at all gives the bounded efficiency, not a blow-up.
+        let mut stuck = RateLoop::default();
+        for _ in 0..3000 {
+            stuck.drive(cmd, Some(0.02), 0.0, &p, dt);
+        }
+        assert_eq!(stuck.efficiency(), EFFICIENCY_RANGE.0);
     }
 
     #[test]

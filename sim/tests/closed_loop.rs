@@ -108,6 +108,14 @@ fn bad_loop_settings_are_rejected_by_name() {
             },
             "control.window",
         ),
+        (
+            {
+                let mut c = cfg();
+                c.control.rate_window = -1.0;
+                c
+            },
+            "control.rate_window",
+        ),
     ];
     for (c, field) in bad {
         match closed_loop::run(&sc, &w, &c, &mut NoObserver) {
