@@ -373,6 +373,8 @@ pub struct ControlParams {
     /// Seconds of driving over which [`RateLoop`] measures the platform's turning efficiency;
     /// 0 turns it off (as before session 23).
     pub rate_window: f32,
+    /// Evidence (rad²/s, Σ given² · dt) that [`RateLoop`] starts with for an efficiency of 1.
+    pub rate_prior: f32,
 }
 
 /// The share of the steering command at the first estimate when `start_ramp` is set.
@@ -426,14 +428,15 @@ impl Default for ControlParams {
             far_open_release: 0.5,
             far_open_blind: 5.0,
             start_ramp: 0.0,
-            rate_window: 5.0,
+            rate_window: 60.0,
+            rate_prior: 1e-3,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 46] = [
+    pub const NAMES: [&'static str; 47] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -480,6 +483,7 @@ impl ControlParams {
         "far_open_blind",
         "start_ramp",
         "rate_window",
+        "rate_prior",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -530,6 +534,7 @@ impl ControlParams {
             "far_open_blind" => &mut self.far_open_blind,
             "start_ramp" => &mut self.start_ramp,
             "rate_window" => &mut self.rate_window,
+            "rate_prior" => &mut self.rate_prior,
             "gate_reset" | "parked_reset" => {
                 let (what, count) = if name == "gate_reset" {
                     ("control.gate_reset", &mut self.gate_reset)
@@ -675,7 +680,8 @@ impl ControlParams {
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
-        check_range("control.rate_window", self.rate_window, 0.0, 600.0)?;
+        check_range("control.rate_window", self.rate_window, 0.0, 3600.0)?;
+        check_range("control.rate_prior", self.rate_prior, 1e-6, 10.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -1415,12 +1421,12 @@ impl Controller {
 /// A skid-steer platform turns less than it is told (its wheels slip sideways), so a robot that
 /// follows its row estimate by pure pursuit alone sits outside every bend: 1.2–1.7 cm on curved
 /// rows (sim/README.md, Session 20). This loop compares the yaw rate the drive was given with
-/// the one the gyro measures (a least-squares ratio over the last `rate_window` seconds) and adds
-/// only what the *estimated row's* curvature needs on top: `v · κ · (1/η − 1)`. It leaves the
-/// corrections alone. A full rate loop (integral on the yaw-rate error) also sped up every
-/// correction by 1/η; on straight rows that followed the estimate's wander more closely and cost
-/// 0.1 cm of mean cross-track (Session 23). Integral action on the estimated offset fed the
-/// estimate's wander into the steering (Session 20).
+/// the one the gyro measures (a least-squares ratio over the last `rate_window` seconds, drawn
+/// toward 1 by `rate_prior`) and adds only what the *estimated row's* curvature needs on top:
+/// `v · κ · (1/η − 1)`. It leaves the corrections alone. A full rate loop (integral on the
+/// yaw-rate error) also sped up every correction by 1/η; on straight rows that followed the
+/// estimate's wander more closely and cost 0.1 cm of mean cross-track (Session 23). Integral
+/// action on the estimated offset fed the estimate's wander into the steering (Session 20).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RateLoop {
     /// Σ given · measured and Σ given², forgetting over `rate_window` (rad²/s).
@@ -1430,8 +1436,6 @@ pub struct RateLoop {
     given: f32,
 }
 
-/// Least Σ given² (rad²/s) for a ratio: a yaw rate of 0.01 rad/s held for a second.
-const RATE_EVIDENCE: f32 = 1e-4;
 /// The efficiency is taken within these bounds; one below means the platform turns short.
 const EFFICIENCY_RANGE: (f32, f32) = (0.5, 1.0);
 
@@ -1455,24 +1459,23 @@ impl RateLoop {
         self.given_sq = keep * self.given_sq + self.given * self.given * dt;
         let out = Command {
             speed: cmd.speed,
-            yaw_rate: (cmd.yaw_rate + cmd.speed * curvature.unwrap_or(0.0) * self.deficit())
+            yaw_rate: (cmd.yaw_rate
+                + cmd.speed
+                    * curvature.unwrap_or(0.0)
+                    * (1.0 / self.efficiency(p.rate_prior) - 1.0))
                 .clamp(-p.max_yaw_rate, p.max_yaw_rate),
         };
         self.given = out.yaw_rate;
         out
     }
 
-    /// The turning efficiency measured so far (achieved / given), 1 until there is evidence.
-    pub fn efficiency(&self) -> f32 {
-        if self.given_sq < RATE_EVIDENCE {
-            return 1.0;
-        }
-        (self.given_measured / self.given_sq).clamp(EFFICIENCY_RANGE.0, EFFICIENCY_RANGE.1)
-    }
-
-    /// The share of a bend's yaw rate added for the efficiency: 1/η − 1.
-    fn deficit(&self) -> f32 {
-        1.0 / self.efficiency() - 1.0
+    /// The turning efficiency measured so far (achieved / given), drawn toward 1 (no
+    /// correction) by `prior` of evidence: the gyro reads the chassis rocking on the ground
+    /// (±0.06 rad/s beside a command of 0.01), so a few seconds of small corrections say
+    /// little, and a low ratio would multiply a phantom bend.
+    pub fn efficiency(&self, prior: f32) -> f32 {
+        ((self.given_measured + prior) / (self.given_sq + prior).max(f32::MIN_POSITIVE))
+            .clamp(EFFICIENCY_RANGE.0, EFFICIENCY_RANGE.1)
     }
 }
 
@@ -1780,31 +1783,50 @@ mod tests {
         // A platform that turns 0.85 of what it is told, as RobotParams::default's; the gyro
         // reads last step's result. The controller asks 0.02 rad/s at 1 m/s on a bend of
         // 0.02 1/m.
-        let p = ControlParams::default();
-        assert_eq!(p.rate_window, 5.0);
         let dt = 0.01;
         let cmd = Command {
             speed: 1.0,
             yaw_rate: 0.02,
         };
-        let mut rl = RateLoop::default();
-        assert_eq!(rl.efficiency(), 1.0, "no evidence yet");
-        let mut measured = 0.0;
-        for _ in 0..3000 {
-            measured = 0.85 * rl.drive(cmd, Some(0.02), measured, &p, dt).yaw_rate;
-        }
-        assert!((rl.efficiency() - 0.85).abs() < 1e-3, "{}", rl.efficiency());
+        let drive = |p: &ControlParams, steps: usize| {
+            let mut rl = RateLoop::default();
+            let mut measured = 0.0;
+            for _ in 0..steps {
+                measured = 0.85 * rl.drive(cmd, Some(0.02), measured, p, dt).yaw_rate;
+            }
+            (rl, measured)
+        };
+        let p = ControlParams::default();
+        assert_eq!(
+            RateLoop::default().efficiency(p.rate_prior),
+            1.0,
+            "no evidence yet"
+        );
+        // With the default prior, 3 s of this bend move the efficiency less than halfway from 1;
+        // a long bend brings it most of the way, and with almost no prior all of the way.
+        let (short, _) = drive(&p, 300);
+        assert!(short.efficiency(p.rate_prior) > 0.91);
+        let (long, _) = drive(&p, 20_000);
+        let eta = long.efficiency(p.rate_prior);
+        assert!(eta > 0.85 && eta < 0.9, "{eta}");
+        let sure = ControlParams {
+            rate_prior: 1e-6,
+            ..p.clone()
+        };
+        let (rl, measured) = drive(&sure, 20_000);
+        assert!((rl.efficiency(sure.rate_prior) - 0.85).abs() < 1e-3);
         assert!((measured - 0.02).abs() < 1e-4, "achieved {measured}");
         // A correction on a straight estimate passes unchanged, and so does everything with the
         // loop off.
+        let mut rl = rl;
         let turn = Command {
             speed: 1.0,
             yaw_rate: -0.05,
         };
-        assert_eq!(rl.drive(turn, Some(0.0), 0.0, &p, dt), turn);
+        assert_eq!(rl.drive(turn, Some(0.0), 0.0, &sure, dt), turn);
         let off = ControlParams {
             rate_window: 0.0,
-            ..p
+            ..p.clone()
         };
         assert_eq!(
             RateLoop::default().drive(cmd, Some(0.02), 0.0, &off, dt),
@@ -1812,10 +1834,10 @@ mod tests {
         );
         // A platform that does not turn at all gives the bounded efficiency, not a blow-up.
         let mut stuck = RateLoop::default();
-        for _ in 0..3000 {
-            stuck.drive(cmd, Some(0.02), 0.0, &p, dt);
+        for _ in 0..20_000 {
+            stuck.drive(cmd, Some(0.02), 0.0, &sure, dt);
         }
-        assert_eq!(stuck.efficiency(), EFFICIENCY_RANGE.0);
+        assert_eq!(stuck.efficiency(sure.rate_prior), EFFICIENCY_RANGE.0);
     }
 
     #[test]
