@@ -1802,8 +1802,8 @@ mod tests {
             1.0,
             "no evidence yet"
         );
-        // With the default prior, 3 s of this bend move the efficiency less than halfway from 1;
-        // a long bend brings it most of the way, and with almost no prior all of the way.
+        // With the default prior, 3 s of this bend leave the efficiency above 0.91; a long bend
+        // brings it most of the way to 0.85, and with almost no prior all of the way.
         let (short, _) = drive(&p, 300);
         assert!(short.efficiency(p.rate_prior) > 0.91);
         let (long, _) = drive(&p, 20_000);
