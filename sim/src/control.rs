@@ -1813,12 +1813,11 @@ mod tests {
             rate_prior: 1e-6,
             ..p.clone()
         };
-        let (rl, measured) = drive(&sure, 20_000);
+        let (mut rl, measured) = drive(&sure, 20_000);
         assert!((rl.efficiency(sure.rate_prior) - 0.85).abs() < 1e-3);
         assert!((measured - 0.02).abs() < 1e-4, "achieved {measured}");
         // A correction on a straight estimate passes unchanged, and so does everything with the
         // loop off.
-        let mut rl = rl;
         let turn = Command {
             speed: 1.0,
             yaw_rate: -0.05,
