@@ -120,38 +120,48 @@ pub const FREE_FAR_M: f32 = 25.0;
 /// Ratio between successive sample distances of [`free_centre_line`].
 pub const FREE_STEP: f32 = 1.03;
 
-/// The centre of the *free* corridor at along-row position `x`: midway between the inner edges
-/// of the crowns' ground footprints (discs of the crown radius about each trunk) of the camera's
-/// corridor, cut along y at this x as the planting midline is ([`Garden::corridor_centre`];
-/// the generator plants both rows on the same x grid, so the cut meets both rows' crowns at the
-/// same phase). The crowns are those of the corridor's two rows ([`Garden::corridor_left_row`]
-/// and the one to its right, by `Plant::row`), so curved rows need nothing else. `None` where no
-/// crown of one of the two rows reaches the cut (a gap, or past the end of the rows): the free
-/// corridor has no edge on that side there.
+/// The centre of the *free* corridor at along-row position `x`: midway between the corridor's
+/// two inner crown edges, cut along y at this x as the planting midline is
+/// ([`Garden::corridor_centre`]). The crowns are those of the corridor's two rows
+/// ([`Garden::corridor_left_row`] and the one to its right, by `Plant::row`).
+///
+/// Each side's edge is the envelope of its crowns: the line through the inner extremes of the
+/// two crowns on either side of `x` (trunk offset from the planting line, minus the crown
+/// radius), following the planting line between them. Not the cut across the crowns' discs:
+/// between two trunks a disc's chord shrinks to nothing, while from a camera looking down the
+/// row the nearer crown's bulge hides that dip, and a missing crown (a gap) would bend the free
+/// corridor into the gap. One missing crown 0.8 m ahead of the camera moved the cut's line 58 px
+/// at the bottom row (`a_missing_crown_does_not_bend_the_free_centre`); on frame 923 of seed 8
+/// it leaned 30° from the corridor the detector saw. `None` before the first or past the last
+/// crown of a side (the end of the rows).
 pub fn free_centre(garden: &Garden, x: f32) -> Option<Vec3> {
     let l = garden.corridor_left_row();
-    let (mut lo, mut hi) = (f32::NEG_INFINITY, f32::INFINITY);
-    for p in garden
-        .plants
-        .iter()
-        .filter(|p| p.row == l || p.row + 1 == l)
-    {
-        let dx = x - p.base.x;
-        if dx.abs() >= p.radius {
-            continue;
-        }
-        let half = (p.radius * p.radius - dx * dx).sqrt();
-        if p.row == l {
-            hi = hi.min(p.base.y - half);
-        } else {
-            lo = lo.max(p.base.y + half);
-        }
-    }
-    if !lo.is_finite() || !hi.is_finite() {
-        return None;
-    }
+    let lo = crown_edge(garden, l - 1, 1.0, x)?;
+    let hi = crown_edge(garden, l, -1.0, x)?;
     let y = 0.5 * (lo + hi);
     Some(Vec3::new(x, y, garden.terrain.height(x, y)))
+}
+
+/// The inner edge (world y) at `x` of row `row`'s crowns, `toward` the corridor (+1: +y), as
+/// [`free_centre`] describes. `None` outside the row's first and last trunk.
+fn crown_edge(garden: &Garden, row: usize, toward: f32, x: f32) -> Option<f32> {
+    // The trunks on either side of x, by along-row position.
+    let (mut before, mut after): (Option<&crate::garden::Plant>, Option<&crate::garden::Plant>) =
+        (None, None);
+    for p in garden.plants.iter().filter(|p| p.row == row) {
+        if p.base.x <= x {
+            if before.is_none_or(|b| p.base.x > b.base.x) {
+                before = Some(p);
+            }
+        } else if after.is_none_or(|a| p.base.x < a.base.x) {
+            after = Some(p);
+        }
+    }
+    let reach =
+        |p: &crate::garden::Plant| p.base.y - garden.row_y(row, p.base.x) + toward * p.radius;
+    let (a, b) = (before?, after?);
+    let t = (x - a.base.x) / (b.base.x - a.base.x);
+    Some(garden.row_y(row, x) + reach(a) + (reach(b) - reach(a)) * t)
 }
 
 /// The centre line of the *free* corridor (the soil between the crowns, what the camera sees)
@@ -170,12 +180,12 @@ pub fn free_centre(garden: &Garden, x: f32) -> Option<Vec3> {
 /// uniformly in image rows, as the four equally spaced vertex rows are (the distances grow by a
 /// fixed ratio, so unweighted most samples would sit in the few rows near the far end).
 ///
-/// With every crown the same size and the trunks on the planting lines (the tests) the line is
-/// the planting midline on straight rows; on curved ones it is a straight fit of a bending line
-/// and of crown edges that no longer face each other across y: against the straight fit through
-/// the midline's four points, up to 0.6° / 1.5 px on a 60 m arc and 2.4° / 3.5 px on a strong
-/// S-curve (1 m amplitude, 40 m wavelength, 9° of heading at its steepest). Part of the
-/// midline-to-free difference `goji eval` reports on curved frames is that.
+/// With every crown the same size and the trunks on the planting lines (the tests) the free
+/// centre is the planting midline at every x. The line is then the midline on straight rows; on
+/// curved ones it is a straight fit of the bending midline: against the straight fit through the
+/// midline's four points, 0.8° / 0.8 px on a 60 m arc and 1.2° / 1.1 px on a strong S-curve (1 m
+/// amplitude, 40 m wavelength, 9° of heading at its steepest). Part of the midline-to-free
+/// difference `goji eval` reports on curved frames is that.
 ///
 /// A point is visible when its row lies inside the rows the samples cover (within the largest
 /// row step between samples of successive distances, the sampling's resolution, plus half a
@@ -192,7 +202,7 @@ pub fn free_centre_line(garden: &Garden, camera: &Camera, rows: &[usize]) -> Vec
     // (row, col, distance): row = v − 0.5, so a point at the centre of pixel row r has row r.
     let mut samples: Vec<(f64, f64, f32)> = Vec::new();
     // The largest row step between samples of successive distances: the sampling's resolution
-    // (a gap in the crowns skips samples and must not widen it).
+    // (samples skipped, outside the image or past the rows' end, must not widen it).
     let mut step = 0.0f64;
     let mut prev: Option<(usize, f64)> = None;
     let mut s = FREE_NEAR_M;
@@ -465,8 +475,9 @@ mod tests {
                     assert!(f.distance.is_finite());
                 }
                 // Compared as `goji eval` compares lines: the straight fits' angle and bottom
-                // offset. Straight rows agree exactly; curved ones see a bending midline and
-                // crown edges out of phase (see `free_centre_line`).
+                // offset. Straight rows agree exactly; on curved ones a straight fit of many
+                // samples of the bending midline meets the fit through its four points at
+                // 0.8° / 0.8 px (arc) and 1.2° / 1.1 px (S-curve; see `free_centre_line`).
                 let fit = |p: &[LinePoint]| {
                     let s: Vec<(f64, f64, f32)> = p
                         .iter()
@@ -479,8 +490,8 @@ mod tests {
                 let offset = ((at * 207.0 + bt) - (af * 207.0 + bf)).abs();
                 let (max_a, max_o) = match curve {
                     RowCurve::Straight => (0.05, 0.2),
-                    RowCurve::Arc { .. } => (1.0, 2.0),
-                    RowCurve::SCurve { .. } => (3.0, 4.5),
+                    RowCurve::Arc { .. } => (1.0, 1.0),
+                    RowCurve::SCurve { .. } => (1.5, 1.5),
                 };
                 assert!(
                     angle < max_a && offset < max_o,
@@ -509,6 +520,63 @@ mod tests {
         for (t, f) in truth.iter().zip(&free) {
             assert!(!f.visible);
             assert_eq!(t.col, f.col);
+        }
+    }
+
+    #[test]
+    fn a_missing_crown_does_not_bend_the_free_centre() {
+        // Dataset frame 923 of seed 8: one crown missing just ahead of the camera swung the
+        // free line 30° toward the gap when the corridor was cut across the crowns' discs.
+        let mut g = even_garden(crate::garden::RowCurve::Straight);
+        let l = g.corridor_left_row();
+        g.plants
+            .retain(|p| !(p.row + 1 == l && (p.base.x - 6.0).abs() < 0.1));
+        let cam = camera_at(&g, 5.2, 0.15, -0.03);
+        let rows = vertex_rows(208);
+        let (truth, free) = (
+            centre_line(&g, &cam, &rows),
+            free_centre_line(&g, &cam, &rows),
+        );
+        for (t, f) in truth.iter().zip(&free) {
+            assert!(
+                f.visible && (t.col - f.col).abs() < 0.5,
+                "{truth:?}\n{free:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_free_centre_stays_within_the_crowns_spread_of_the_midline() {
+        // Each side's edge lies between its crowns' inner extremes, so the centre is off the
+        // midline by at most half the radius range plus the trunks' ±6 cm jitter, gaps or not,
+        // and it exists wherever both rows have a crown on either side.
+        let spec = GardenSpec {
+            gap_probability: 0.3,
+            ..GardenSpec::default()
+        };
+        for seed in 1..=4 {
+            let g = Garden::generate(&spec, seed).unwrap();
+            let l = g.corridor_left_row();
+            let span = |row: usize| {
+                let xs = g.plants.iter().filter(|p| p.row == row).map(|p| p.base.x);
+                (
+                    xs.clone().fold(f32::MAX, f32::min),
+                    xs.fold(f32::MIN, f32::max),
+                )
+            };
+            let ((a0, a1), (b0, b1)) = (span(l - 1), span(l));
+            let bound = 0.06 + 0.5 * (spec.canopy_radius.1 - spec.canopy_radius.0) + 1e-4;
+            for i in 0..=300 {
+                let x = i as f32 * 0.1;
+                let inside = x >= a0.max(b0) && x < a1.min(b1);
+                match free_centre(&g, x) {
+                    Some(c) => {
+                        let off = c.y - g.corridor_centre(x).y;
+                        assert!(off.abs() <= bound, "seed {seed} x {x}: {off} > {bound}");
+                    }
+                    None => assert!(!inside, "seed {seed} x {x}: no free centre"),
+                }
+            }
         }
     }
 
