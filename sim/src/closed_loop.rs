@@ -114,8 +114,14 @@ pub struct StepRecord {
     pub t: f32,
     /// True robot pose.
     pub pose: RobotPose,
-    /// The command applied.
+    /// The command applied: the controller's, plus `bend_yaw_rate`.
     pub command: Command,
+    /// What [`crate::control::RateLoop`] added to the controller's yaw rate for the bend's
+    /// share of the turn deficit (rad/s; 0 with the loop off).
+    pub bend_yaw_rate: f32,
+    /// The turning efficiency the rate loop has measured (the gyro's yaw rate over the one
+    /// given), `None` with the loop off (`rate_window` 0).
+    pub turn_efficiency: Option<f32>,
     /// Signed cross-track error of the body origin (m, + = left of the row centre).
     pub cross_track: f32,
     /// Heading error against the row (rad).
@@ -501,16 +507,18 @@ pub fn run(
             pending.pop_front();
             controller.observe(m, at, odo);
         }
-        let command = if step < settle_steps {
-            Command::default()
+        let (command, bend_yaw_rate) = if step < settle_steps {
+            (Command::default(), 0.0)
         } else {
-            rate_loop.drive(
-                controller.command(odo),
+            let asked = controller.command(odo);
+            let driven = rate_loop.drive(
+                asked,
                 controller.curvature(),
                 pose.yaw_rate,
                 &cfg.control,
                 dt,
-            )
+            );
+            (driven, driven.yaw_rate - asked.yaw_rate)
         };
         let estimate = controller.errors(odo);
         if controller.gate() != gate {
@@ -559,6 +567,9 @@ pub fn run(
             t,
             pose: after,
             command,
+            bend_yaw_rate,
+            turn_efficiency: (cfg.control.rate_window > 0.0)
+                .then(|| rate_loop.efficiency(cfg.control.rate_prior)),
             cross_track: ct,
             heading_error: he,
             gate,

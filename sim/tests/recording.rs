@@ -108,6 +108,9 @@ fn a_closed_loop_recording_has_one_row_per_step_and_frame() {
         "world/robot",
         "metrics/cross_track_m",
         "metrics/heading_error_deg",
+        "metrics/command/yaw_rate_rad_s",
+        "metrics/command/bend_yaw_rate_rad_s",
+        "metrics/command/turn_efficiency",
     ] {
         assert_eq!(c.rows(e, SIM_TIME), steps, "{e} on sim_time");
         assert_eq!(c.rows(e, FRAME), 0, "{e} not on frame");

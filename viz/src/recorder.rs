@@ -176,8 +176,16 @@ pub fn blueprint(timeline: &str) -> Blueprint {
         plot("fitness (IoU)", &["/metrics/fitness"]),
         plot("confidence", &["/metrics/confidence"]),
         plot("stage times (ms)", &["/metrics/time/**"]),
+        plot(
+            "yaw rate (rad/s)",
+            &[
+                "/metrics/command/yaw_rate_rad_s",
+                "/metrics/command/bend_yaw_rate_rad_s",
+            ],
+        ),
+        plot("turn efficiency", &["/metrics/command/turn_efficiency"]),
     ])
-    .with_grid_columns(3)
+    .with_grid_columns(4)
     .into();
     let events = TextLogView::new("events").with_origin("/events");
     let left: ContainerLike = Vertical::new([
@@ -309,6 +317,21 @@ impl Recorder {
             "metrics/estimate/heading_error_deg",
             "estimated heading error (°)",
             [170, 210, 255],
+        )?;
+        series(
+            "metrics/command/yaw_rate_rad_s",
+            "yaw rate given (rad/s)",
+            [200, 120, 255],
+        )?;
+        series(
+            "metrics/command/bend_yaw_rate_rad_s",
+            "of it for the turn deficit (rad/s)",
+            [255, 120, 200],
+        )?;
+        series(
+            "metrics/command/turn_efficiency",
+            "turn efficiency (gyro / given)",
+            [120, 220, 220],
         )?;
         series("metrics/fitness", "fitness (IoU)", [255, 200, 0])?;
         series("metrics/confidence", "confidence", [120, 255, 120])?;

@@ -300,7 +300,13 @@ impl LoopObserver for LoopRecorder {
             }
             rec.scalar("speed_m_s", f64::from(step.pose.speed))?;
             rec.scalar("command/speed_m_s", f64::from(step.command.speed))?;
-            rec.scalar("command/yaw_rate_rad_s", f64::from(step.command.yaw_rate))
+            rec.scalar("command/yaw_rate_rad_s", f64::from(step.command.yaw_rate))?;
+            // The rate loop: how short the platform turns, and what it adds on bends for that.
+            rec.scalar("command/bend_yaw_rate_rad_s", f64::from(step.bend_yaw_rate))?;
+            match step.turn_efficiency {
+                Some(e) => rec.scalar("command/turn_efficiency", f64::from(e)),
+                None => Ok(()),
+            }
         })()
         .map_err(|e| e.to_string());
         self.keep(r);
