@@ -568,8 +568,7 @@ pub fn run(
             pose: after,
             command,
             bend_yaw_rate,
-            turn_efficiency: (cfg.control.rate_window > 0.0)
-                .then(|| rate_loop.efficiency(cfg.control.rate_prior)),
+            turn_efficiency: rate_loop.efficiency_in_use(&cfg.control),
             cross_track: ct,
             heading_error: he,
             gate,

@@ -1451,7 +1451,7 @@ impl RateLoop {
         p: &ControlParams,
         dt: f32,
     ) -> Command {
-        if p.rate_window <= 0.0 {
+        if !Self::is_on(p) {
             return cmd;
         }
         let keep = (-dt / p.rate_window).exp();
@@ -1467,6 +1467,16 @@ impl RateLoop {
         };
         self.given = out.yaw_rate;
         out
+    }
+
+    /// Whether the loop acts at all (`rate_window` 0 turns it off).
+    fn is_on(p: &ControlParams) -> bool {
+        p.rate_window > 0.0
+    }
+
+    /// The efficiency [`RateLoop::drive`] corrects for, for logs; `None` with the loop off.
+    pub fn efficiency_in_use(&self, p: &ControlParams) -> Option<f32> {
+        Self::is_on(p).then(|| self.efficiency(p.rate_prior))
     }
 
     /// The turning efficiency measured so far (achieved / given), drawn toward 1 (no
@@ -1830,6 +1840,15 @@ mod tests {
         assert_eq!(
             RateLoop::default().drive(cmd, Some(0.02), 0.0, &off, dt),
             cmd
+        );
+        assert_eq!(
+            rl.efficiency_in_use(&off),
+            None,
+            "nothing to log with the loop off"
+        );
+        assert_eq!(
+            rl.efficiency_in_use(&sure),
+            Some(rl.efficiency(sure.rate_prior))
         );
         // A platform that does not turn at all gives the bounded efficiency, not a blow-up.
         let mut stuck = RateLoop::default();
