@@ -6,7 +6,7 @@
 //! (env `FRAMES=1` prints every frame, `STEPS=1` the truth, the estimate and the command every
 //! 0.1 s; always a summary of measurement bias and noise, and per metre the cross-track error
 //! beside the free corridor's offset from the midline, the estimate's error and the robot's
-//! distance from its estimate; `TUNE=name=value,…` sets controller tunings).
+//! distance from its estimate; `TUNE=name=value,…` sets controller tunings, `ODO=` the odometry as `goji sim --odometry`).
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
 use goji_sim::render::Frame;
@@ -196,6 +196,9 @@ fn main() {
         .expect("scenario");
     let mut cfg = LoopConfig::default();
     cfg.render.threads = threads;
+    if let Ok(spec) = std::env::var("ODO") {
+        cfg.odometry = goji_sim::odometry::parse_spec(&spec).expect("ODO");
+    }
     if let Some(n) = std::env::var("GATE_RESET")
         .ok()
         .and_then(|s| s.parse().ok())

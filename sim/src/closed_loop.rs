@@ -25,6 +25,7 @@ use crate::garden::{Garden, Material};
 use crate::lighting::Lighting;
 use crate::metrics::{Accumulator, END_ZONE_M, RunSummary};
 use crate::noise::{Rng, mix64};
+use crate::odometry::{DeadReckoning, OdometryNoise};
 use crate::render::{Frame, Motion, RenderOptions, Renderer};
 use crate::robot::{Command, Robot, RobotHooks, RobotParams, RobotPose, material_of};
 use crate::scenario::Scenario;
@@ -57,6 +58,9 @@ pub struct LoopConfig {
     pub row_end_share: f32,
     /// Consecutive such frames that make a row end.
     pub row_end_frames: u32,
+    /// The gyro and wheel odometry the controller's pose comes from; None = the body's true
+    /// pose (as before session 25).
+    pub odometry: Option<OdometryNoise>,
 }
 
 impl Default for LoopConfig {
@@ -73,6 +77,7 @@ impl Default for LoopConfig {
             start_x: 1.0,
             row_end_share: 0.02,
             row_end_frames: 2,
+            odometry: Some(OdometryNoise::default()),
         }
     }
 }
@@ -103,6 +108,9 @@ impl LoopConfig {
             .map_err(|e| SimError::spec("detector", e.to_string()))?;
         self.render.validate()?;
         self.robot.validate()?;
+        if let Some(n) = &self.odometry {
+            n.validate()?;
+        }
         self.control.validate()
     }
 }
@@ -136,6 +144,9 @@ pub struct StepRecord {
     /// left), to set against `cross_track` and `heading_error`: their difference is what the
     /// estimate gets wrong, the rest is how the robot follows it.
     pub estimate: Option<(f32, f32)>,
+    /// Where dead reckoning puts the robot after the step (its frame starts at the true start
+    /// pose, so the difference from `pose` is the odometry's drift).
+    pub odometry: Odometry,
 }
 
 /// One camera frame, for recorders.
@@ -339,6 +350,17 @@ pub fn run(
 
     let mut pending: VecDeque<(u64, Measurement, Odometry)> = VecDeque::new();
     let mut odo = Odometry::default();
+    let start = robot.pose(&world.physics);
+    let mut reckoning = cfg
+        .odometry
+        .map(|n| {
+            DeadReckoning::new(
+                n,
+                mix64(scenario.seed ^ 0x6A_0002),
+                (start.position.x, start.position.y, start.yaw),
+            )
+        })
+        .transpose()?;
     let mut rate_loop = crate::control::RateLoop::default();
     let mut acc = Accumulator::new();
     let mut warm: Option<Octagon> = None;
@@ -356,9 +378,10 @@ pub fn run(
     for step in 0..max_steps {
         t = step as f32 * dt;
         let pose = robot.pose(&world.physics);
-        odo.x = pose.position.x;
-        odo.y = pose.position.y;
-        odo.yaw = pose.yaw;
+        (odo.x, odo.y, odo.yaw) = reckoning
+            .as_ref()
+            .map_or((pose.position.x, pose.position.y, pose.yaw), |r| r.pose());
+        let gyro = reckoning.as_ref().map_or(pose.yaw_rate, |r| r.gyro());
 
         let shot = if step >= settle_steps && (step - settle_steps).is_multiple_of(steps_per_frame)
         {
@@ -511,13 +534,7 @@ pub fn run(
             (Command::default(), 0.0)
         } else {
             let asked = controller.command(odo);
-            let driven = rate_loop.drive(
-                asked,
-                controller.curvature(),
-                pose.yaw_rate,
-                &cfg.control,
-                dt,
-            );
+            let driven = rate_loop.drive(asked, controller.curvature(), gyro, &cfg.control, dt);
             (driven, driven.yaw_rate - asked.yaw_rate)
         };
         let estimate = controller.errors(odo);
@@ -556,7 +573,20 @@ pub fn run(
         }
 
         let after = robot.pose(&world.physics);
-        odo.distance += after.speed.abs() * dt;
+        match reckoning.as_mut() {
+            Some(r) => {
+                // From what the step really moved, not the body's velocities after it: the
+                // solver's position correction moves the body too (integrating the velocities
+                // lost 1.4 % of the distance and 1.8° of heading over 24 s of a straight row).
+                let turned = wrap(after.yaw - pose.yaw);
+                let mid = pose.yaw + 0.5 * turned;
+                let moved = (after.position.x - pose.position.x) * mid.cos()
+                    + (after.position.y - pose.position.y) * mid.sin();
+                r.step(turned / dt, moved / dt, dt);
+                odo.distance = r.distance();
+            }
+            None => odo.distance += after.speed.abs() * dt,
+        }
         let (ct, he) = row_errors(&world.garden, &after);
         let x = after.position.x;
         max_x = max_x.max(x);
@@ -575,6 +605,18 @@ pub fn run(
             curvature: controller.curvature(),
             held_curvature: controller.frozen_curvature(),
             estimate,
+            odometry: {
+                let (x, y, yaw) = reckoning.as_ref().map_or(
+                    (after.position.x, after.position.y, after.yaw),
+                    DeadReckoning::pose,
+                );
+                Odometry {
+                    x,
+                    y,
+                    yaw,
+                    distance: odo.distance,
+                }
+            },
         });
 
         if gate == Gate::RowEnd && after.speed.abs() < 0.02 {

@@ -211,13 +211,18 @@ pub struct ControlParams {
     /// grows to `curvature_ref`.
     pub straight_window: f32,
     /// `straight_window` where the path driven is straight as well as the estimate: the crowns'
-    /// error averages out over more of them (a perfect free-corridor follower: 6.1 cm max off the
-    /// midline over 8 m, 2.9 cm over 16 m, `examples/free_bound.rs`). Only there, because a
-    /// bend's first estimates look straight, and a long straight-tuned window of a bend's chords
-    /// kept them so (curved rows at `straight_window` 16: 21 cm max, 3 stops). Equal to
-    /// `straight_window` = off. At 16 m (session 16, ten seeds, 30 m rows) 1 m/s heading RMS
+    /// error averages out over more of them (a perfect free-corridor follower: 2.6 cm max off the
+    /// midline over 8 m, 1.8 cm over 16 m, `examples/free_bound.rs`, session 24). Only there,
+    /// because a bend's first estimates look straight, and a long straight-tuned window of a
+    /// bend's chords kept them so (curved rows at `straight_window` 16: 21 cm max, 3 stops).
+    /// Equal to `straight_window` = off. At 16 m (session 16, ten seeds, 30 m rows) 1 m/s heading RMS
     /// worst fell 0.73–0.88° → 0.69–0.80° on the straight-type presets, curved max 15.2 →
-    /// 9.3 cm; 0.3 m/s about neutral, gaps 11.2 → 9.4 cm max.
+    /// 9.3 cm; 0.3 m/s about neutral, gaps 11.2 → 9.4 cm max. At 32 m (session 25, with the
+    /// odometry's noise) 1 m/s shadows max 5.2 → 4.3 cm, bumpy seed 3 completes instead of
+    /// stopping 2 m short, gaps heading RMS worst 1.06 → 0.99°: over 16 m a few crowns'
+    /// asymmetry still turns the estimate (shadows seed 10: 0.5° over its last 5 m, 5 cm off).
+    /// The odometry frame bends with the gyro's bias over so long a window; the quadratic takes
+    /// that up as a slight curvature (0.01°/s at 0.3 m/s is 6·10⁻⁴ 1/m).
     pub long_window: f32,
     /// Turn of the path driven (1/m, over the remembered path) at and above which
     /// `long_window` no longer applies; linear from there to none at 0.
@@ -389,7 +394,7 @@ impl Default for ControlParams {
             sigma_near: 0.05,
             sigma_per_m: 0.03,
             straight_window: 8.0,
-            long_window: 16.0,
+            long_window: 32.0,
             long_turn: 0.01,
             straight_sigma_near: 0.10,
             straight_sigma_per_m: 0.01,

@@ -26,6 +26,7 @@ pub mod closed_loop;
 pub mod control;
 pub mod faults;
 pub mod metrics;
+pub mod odometry;
 pub mod robot;
 pub mod scenario;
 

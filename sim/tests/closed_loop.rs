@@ -4,6 +4,7 @@
 
 use goji_sim::SimError;
 use goji_sim::closed_loop::{self, LoopConfig, LoopObserver, NoObserver, StepRecord};
+use goji_sim::odometry::OdometryNoise;
 use goji_sim::scenario::{Scenario, ScenarioOptions};
 
 fn short(name: &str, seed: u64, speed: f32) -> Scenario {
@@ -74,6 +75,56 @@ fn a_slow_curved_row_is_followed_without_contacts() {
     assert!(r.completed && r.end == "row-end", "{r:?}");
 }
 
+/// The largest distance (m) and heading difference (rad) between dead reckoning and the truth.
+#[derive(Default)]
+struct Drift(f32, f32);
+
+impl LoopObserver for Drift {
+    fn on_step(&mut self, s: &StepRecord) {
+        let (p, o) = (s.pose.position, s.odometry);
+        self.0 = self
+            .0
+            .max(((o.x - p.x).powi(2) + (o.y - p.y).powi(2)).sqrt());
+        self.1 = self.1.max((o.yaw - s.pose.yaw).abs());
+    }
+}
+
+#[test]
+fn dead_reckoning_follows_the_body_and_drifts_only_by_its_noise() {
+    let sc = short("bumpy", 1, 1.0);
+    let w = closed_loop::default_weights();
+    let drift = |noise: Option<OdometryNoise>| {
+        let mut d = Drift::default();
+        let c = LoopConfig {
+            odometry: noise,
+            ..cfg()
+        };
+        let r = closed_loop::run(&sc, &w, &c, &mut d).unwrap();
+        assert!(r.completed && r.contacts == 0, "{r:?}");
+        d
+    };
+    let exact = drift(Some(OdometryNoise {
+        gyro_bias: 0.0,
+        gyro_noise: 0.0,
+        scale: 0.0,
+    }));
+    // Without noise only the unseen sideways slip remains: 6 mm over this bumpy 4 m row.
+    assert!(
+        exact.0 < 0.015 && exact.1 < 0.05f32.to_radians(),
+        "{:?}",
+        (exact.0, exact.1)
+    );
+    let ideal = drift(None);
+    assert_eq!((ideal.0, ideal.1), (0.0, 0.0));
+    // A gyro biased by 1°/s turns the odometry frame by about 4° over the 4 m row's 4 s.
+    let biased = drift(Some(OdometryNoise {
+        gyro_bias: 1f32.to_radians(),
+        gyro_noise: 0.0,
+        scale: 0.0,
+    }));
+    assert!(biased.1 > 1f32.to_radians(), "{}", biased.1.to_degrees());
+}
+
 #[test]
 fn bad_loop_settings_are_rejected_by_name() {
     let sc = short("straight", 1, 0.5);
@@ -115,6 +166,16 @@ fn bad_loop_settings_are_rejected_by_name() {
                 c
             },
             "control.rate_window",
+        ),
+        (
+            LoopConfig {
+                odometry: Some(OdometryNoise {
+                    scale: -0.5,
+                    ..OdometryNoise::default()
+                }),
+                ..cfg()
+            },
+            "odometry.scale",
         ),
     ];
     for (c, field) in bad {

@@ -111,6 +111,8 @@ fn a_closed_loop_recording_has_one_row_per_step_and_frame() {
         "metrics/command/yaw_rate_rad_s",
         "metrics/command/bend_yaw_rate_rad_s",
         "metrics/command/turn_efficiency",
+        "metrics/odometry/drift_m",
+        "metrics/odometry/heading_drift_deg",
     ] {
         assert_eq!(c.rows(e, SIM_TIME), steps, "{e} on sim_time");
         assert_eq!(c.rows(e, FRAME), 0, "{e} not on frame");

@@ -184,6 +184,7 @@ pub fn blueprint(timeline: &str) -> Blueprint {
             ],
         ),
         plot("turn efficiency", &["/metrics/command/turn_efficiency"]),
+        plot("odometry drift", &["/metrics/odometry/**"]),
     ])
     .with_grid_columns(4)
     .into();
@@ -332,6 +333,16 @@ impl Recorder {
             "metrics/command/turn_efficiency",
             "turn efficiency (gyro / given)",
             [120, 220, 220],
+        )?;
+        series(
+            "metrics/odometry/drift_m",
+            "odometry − truth, position (m)",
+            [255, 160, 60],
+        )?;
+        series(
+            "metrics/odometry/heading_drift_deg",
+            "odometry − truth, heading (°)",
+            [160, 255, 60],
         )?;
         series("metrics/fitness", "fitness (IoU)", [255, 200, 0])?;
         series("metrics/confidence", "confidence", [120, 255, 120])?;

@@ -47,6 +47,11 @@ pub struct ScenarioArgs {
     /// of `goji_sim::control::ControlParams`).
     #[arg(long, value_name = "NAME=VALUE")]
     pub tune: Vec<String>,
+    /// Gyro and wheel odometry: `ideal` (the true pose), `default`, or
+    /// `gyro_bias=DEG_PER_S,gyro_noise=DEG_PER_S_PER_RT_HZ,scale=FRACTION` over the defaults
+    /// (0.01°/s, 0.005°/s/√Hz, 0.01).
+    #[arg(long, default_value = "default")]
+    pub odometry: String,
 }
 
 impl ScenarioArgs {
@@ -74,6 +79,7 @@ impl ScenarioArgs {
             ..LoopConfig::default()
         };
         c.render.threads = threads;
+        c.odometry = goji_sim::odometry::parse_spec(&self.odometry)?;
         for t in &self.tune {
             let (name, value) = t
                 .split_once('=')

@@ -303,10 +303,16 @@ impl LoopObserver for LoopRecorder {
             rec.scalar("command/yaw_rate_rad_s", f64::from(step.command.yaw_rate))?;
             // The rate loop: how short the platform turns, and what it adds on bends for that.
             rec.scalar("command/bend_yaw_rate_rad_s", f64::from(step.bend_yaw_rate))?;
-            match step.turn_efficiency {
-                Some(e) => rec.scalar("command/turn_efficiency", f64::from(e)),
-                None => Ok(()),
+            if let Some(e) = step.turn_efficiency {
+                rec.scalar("command/turn_efficiency", f64::from(e))?;
             }
+            // How far dead reckoning has drifted from the truth: the frame the estimate lives in.
+            let (p, o) = (step.pose.position, step.odometry);
+            rec.scalar("odometry/drift_m", f64::from((o.x - p.x).hypot(o.y - p.y)))?;
+            rec.scalar(
+                "odometry/heading_drift_deg",
+                f64::from((o.yaw - step.pose.yaw).to_degrees()),
+            )
         })()
         .map_err(|e| e.to_string());
         self.keep(r);
