@@ -185,3 +185,23 @@ fn bad_loop_settings_are_rejected_by_name() {
         }
     }
 }
+
+#[test]
+fn a_bad_odometry_spec_is_named_on_the_command_line() {
+    for (spec, says) in [
+        ("wheel=1", "unknown \"wheel\""),
+        ("scale=-1", "odometry.scale"),
+        ("gyro_bias", "expected NAME=VALUE"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_goji"))
+            .args(["sim", "--length", "3", "--odometry", spec])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{spec}: exited 0");
+        assert!(
+            err.contains("odometry") && err.contains(says),
+            "{spec}: {err}"
+        );
+    }
+}
