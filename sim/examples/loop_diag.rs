@@ -6,7 +6,8 @@
 //! (env `FRAMES=1` prints every frame, `STEPS=1` the truth, the estimate and the command every
 //! 0.1 s; always a summary of measurement bias and noise, and per metre the cross-track error
 //! beside the free corridor's offset from the midline, the estimate's error and the robot's
-//! distance from its estimate; `TUNE=name=value,…` sets controller tunings, `ODO=` the odometry as `goji sim --odometry`).
+//! distance from its estimate; `TUNE=name=value,…` sets controller tunings, `ODO=SPEC` the
+//! odometry as `goji sim --odometry SPEC` does).
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
 use goji_sim::render::Frame;

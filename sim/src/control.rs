@@ -215,9 +215,9 @@ pub struct ControlParams {
     /// midline over 8 m, 1.8 cm over 16 m, `examples/free_bound.rs`, session 24). Only there,
     /// because a bend's first estimates look straight, and a long straight-tuned window of a
     /// bend's chords kept them so (curved rows at `straight_window` 16: 21 cm max, 3 stops).
-    /// Equal to `straight_window` = off. At 16 m (session 16, ten seeds, 30 m rows) 1 m/s heading RMS
-    /// worst fell 0.73–0.88° → 0.69–0.80° on the straight-type presets, curved max 15.2 →
-    /// 9.3 cm; 0.3 m/s about neutral, gaps 11.2 → 9.4 cm max. At 32 m (session 25, with the
+    /// Equal to `straight_window` = off. At 16 m (session 16, ten seeds, 30 m rows) 1 m/s
+    /// heading RMS worst fell 0.73–0.88° → 0.69–0.80° on the straight-type presets, curved max
+    /// 15.2 → 9.3 cm; 0.3 m/s about neutral, gaps 11.2 → 9.4 cm max. At 32 m (session 25, with the
     /// odometry's noise) 1 m/s shadows max 5.2 → 4.3 cm, bumpy seed 3 completes instead of
     /// stopping 2 m short, gaps heading RMS worst 1.06 → 0.99°: over 16 m a few crowns'
     /// asymmetry still turns the estimate (shadows seed 10: 0.5° over its last 5 m, 5 cm off).

@@ -1,6 +1,6 @@
 //! Dead reckoning: what the robot knows of its own motion.
 //!
-//! The controller keeps its row estimate in the odometry frame and fits it over 4–16 m of
+//! The controller keeps its row estimate in the odometry frame and fits it over 4–32 m of
 //! driving (`control::ControlParams::window`), so how that frame drifts matters as much as the
 //! detector's noise. Until session 25 the loop handed the controller the body's true pose. Now
 //! it integrates a gyro with a per-run residual bias and white noise, and wheel odometry with a
@@ -10,9 +10,10 @@
 use crate::error::{SimError, check_range};
 use crate::noise::Rng;
 
-/// How good the robot's gyro and wheel odometry are. Defaults: a MEMS gyro calibrated at
-/// standstill before the row (residual bias about 0.01°/s, angle random walk 0.005°/s/√Hz, as
-/// an MPU-6000-class part's data sheet gives) and wheels whose distance is right to 1 %.
+/// How good the robot's gyro and wheel odometry are. Defaults: a MEMS gyro with the MPU-6000
+/// data sheet's rate noise density (0.005°/s/√Hz) and a residual bias of about 0.01°/s once
+/// calibrated at standstill before the row (an assumption), and wheels whose distance is right
+/// to 1 %.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OdometryNoise {
     /// Standard deviation of the gyro's constant bias over a run (rad/s).
