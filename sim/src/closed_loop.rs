@@ -149,6 +149,23 @@ pub struct StepRecord {
     pub odometry: Odometry,
 }
 
+impl StepRecord {
+    /// How far dead reckoning has drifted from the truth: (distance in m, heading in rad, +
+    /// = the odometry turned further left).
+    pub fn odometry_drift(&self) -> (f32, f32) {
+        let (p, o) = (self.pose.position, self.odometry);
+        ((o.x - p.x).hypot(o.y - p.y), wrap(o.yaw - self.pose.yaw))
+    }
+}
+
+/// The planar pose (x, y, yaw) the controller has: dead reckoning's, or the body's own.
+fn reckoned(reckoning: Option<&DeadReckoning>, pose: &RobotPose) -> (f32, f32, f32) {
+    reckoning.map_or(
+        (pose.position.x, pose.position.y, pose.yaw),
+        DeadReckoning::pose,
+    )
+}
+
 /// One camera frame, for recorders.
 #[derive(Debug, Clone)]
 pub struct FrameRecord {
@@ -378,9 +395,7 @@ pub fn run(
     for step in 0..max_steps {
         t = step as f32 * dt;
         let pose = robot.pose(&world.physics);
-        (odo.x, odo.y, odo.yaw) = reckoning
-            .as_ref()
-            .map_or((pose.position.x, pose.position.y, pose.yaw), |r| r.pose());
+        (odo.x, odo.y, odo.yaw) = reckoned(reckoning.as_ref(), &pose);
         let gyro = reckoning.as_ref().map_or(pose.yaw_rate, |r| r.gyro());
 
         let shot = if step >= settle_steps && (step - settle_steps).is_multiple_of(steps_per_frame)
@@ -606,10 +621,7 @@ pub fn run(
             held_curvature: controller.frozen_curvature(),
             estimate,
             odometry: {
-                let (x, y, yaw) = reckoning.as_ref().map_or(
-                    (after.position.x, after.position.y, after.yaw),
-                    DeadReckoning::pose,
-                );
+                let (x, y, yaw) = reckoned(reckoning.as_ref(), &after);
                 Odometry {
                     x,
                     y,

@@ -81,11 +81,9 @@ struct Drift(f32, f32);
 
 impl LoopObserver for Drift {
     fn on_step(&mut self, s: &StepRecord) {
-        let (p, o) = (s.pose.position, s.odometry);
-        self.0 = self
-            .0
-            .max(((o.x - p.x).powi(2) + (o.y - p.y).powi(2)).sqrt());
-        self.1 = self.1.max((o.yaw - s.pose.yaw).abs());
+        let (distance, heading) = s.odometry_drift();
+        self.0 = self.0.max(distance);
+        self.1 = self.1.max(heading.abs());
     }
 }
 

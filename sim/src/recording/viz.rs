@@ -307,11 +307,11 @@ impl LoopObserver for LoopRecorder {
                 rec.scalar("command/turn_efficiency", f64::from(e))?;
             }
             // How far dead reckoning has drifted from the truth: the frame the estimate lives in.
-            let (p, o) = (step.pose.position, step.odometry);
-            rec.scalar("odometry/drift_m", f64::from((o.x - p.x).hypot(o.y - p.y)))?;
+            let (drift, heading) = step.odometry_drift();
+            rec.scalar("odometry/drift_m", f64::from(drift))?;
             rec.scalar(
                 "odometry/heading_drift_deg",
-                f64::from((o.yaw - step.pose.yaw).to_degrees()),
+                f64::from(heading.to_degrees()),
             )
         })()
         .map_err(|e| e.to_string());
