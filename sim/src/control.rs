@@ -239,6 +239,17 @@ pub struct ControlParams {
     /// Prior spread of the row's curvature (1/m): keeps the quadratic term small unless the
     /// points insist.
     pub curvature_prior: f32,
+    /// Driving (m) over which a second, longer fit measures the row's curvature, when longer
+    /// than the window in use (0 = off). Where that fit bends (by 3/4 of `curvature_ref` or
+    /// more) the short window's fit takes its curvature as the prior's mean, with spread
+    /// `curvature_sigma`. A bend's 4 m window alone let the curvature swing 0.006–0.038 1/m on
+    /// a 0.024 1/m arc, with the gap frames it saw, and the far-open cue froze a low one (curved
+    /// seed 6 at 1 m/s: 18 cm off at the row's end). At 12 m (session 26, ten seeds, 30 m rows)
+    /// curved at 1 m/s went 18.0 → 9.8 cm max and 2.05 → 1.15° worst heading RMS, its mean
+    /// unchanged; at 0.3 m/s seed 6's end stays (18.6 → 17.7 cm). Gaps rows are as before.
+    pub curvature_window: f32,
+    /// Prior spread (1/m) of the short window's curvature around the long fit's.
+    pub curvature_sigma: f32,
     /// Innovation gate: a point farther than this (m) plus three of its sigmas from the estimate
     /// is dropped.
     pub gate_offset: f32,
@@ -385,6 +396,14 @@ pub struct ControlParams {
 /// The share of the steering command at the first estimate when `start_ramp` is set.
 pub const START_GAIN: f32 = 0.25;
 
+/// Share of `curvature_ref` the long curvature fit must bend by for its curvature to be the
+/// prior's mean (`ControlParams::curvature_window`).
+const LONG_BEND: f32 = 0.75;
+
+/// Share of `ControlParams::curvature_window` the kept points must span for the long fit to
+/// count.
+const LONG_SPAN: f32 = 0.75;
+
 impl Default for ControlParams {
     fn default() -> Self {
         ControlParams {
@@ -401,6 +420,8 @@ impl Default for ControlParams {
             curvature_ref: 0.0125,
             clipped_weight: 1.0,
             curvature_prior: 0.03,
+            curvature_window: 12.0,
+            curvature_sigma: 0.002,
             gate_offset: 0.15,
             gate_angle: 8f32.to_radians(),
             hold_distance: 0.6,
@@ -441,7 +462,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 47] = [
+    pub const NAMES: [&'static str; 49] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -455,6 +476,8 @@ impl ControlParams {
         "curvature_ref",
         "clipped_weight",
         "curvature_prior",
+        "curvature_window",
+        "curvature_sigma",
         "gate_offset",
         "gate_angle",
         "hold_distance",
@@ -508,6 +531,8 @@ impl ControlParams {
             "curvature_ref" => &mut self.curvature_ref,
             "clipped_weight" => &mut self.clipped_weight,
             "curvature_prior" => &mut self.curvature_prior,
+            "curvature_window" => &mut self.curvature_window,
+            "curvature_sigma" => &mut self.curvature_sigma,
             "gate_offset" => &mut self.gate_offset,
             "gate_angle" => &mut self.gate_angle,
             "hold_distance" => &mut self.hold_distance,
@@ -626,6 +651,8 @@ impl ControlParams {
         check_range("control.curvature_ref", self.curvature_ref, 1e-4, 1.0)?;
         check_range("control.clipped_weight", self.clipped_weight, 0.0, 1.0)?;
         check_range("control.curvature_prior", self.curvature_prior, 1e-4, 1.0)?;
+        check_range("control.curvature_window", self.curvature_window, 0.0, 50.0)?;
+        check_range("control.curvature_sigma", self.curvature_sigma, 1e-4, 1.0)?;
         check_range("control.gate_offset", self.gate_offset, 0.01, 2.0)?;
         check_range("control.gate_angle", self.gate_angle, 0.001, 1.5)?;
         check_range("control.hold_distance", self.hold_distance, 0.0, 10.0)?;
@@ -892,6 +919,10 @@ pub struct Controller {
     /// Cruise speed (m/s).
     pub cruise: f32,
     points: Vec<OdoPoint>,
+    /// Capture distance from which `points` make the row estimate: the latest window's start,
+    /// never moved back when the window grows again. Older points are kept only for the long
+    /// curvature fit (`curvature_window`).
+    window_from: f32,
     fit: Option<RowFit>,
     last_good: f32,
     gate: Gate,
@@ -932,6 +963,7 @@ impl Controller {
         Ok(Controller {
             cruise,
             points: Vec::new(),
+            window_from: f32::MIN,
             fit: None,
             last_good: 0.0,
             gate: Gate::Waiting,
@@ -1303,16 +1335,50 @@ impl Controller {
         }
         if restart {
             self.points.clear();
+            self.window_from = f32::MIN;
         }
         self.dropped = 0;
         self.points.extend(kept);
-        let horizon = now.distance - window;
-        self.points.retain(|q| q.seen_at >= horizon);
+        self.window_from = self.window_from.max(now.distance - window);
+        let from = self.window_from;
+        let kept_from = from.min(now.distance - p.curvature_window);
+        self.points.retain(|q| q.seen_at >= kept_from);
+        let here = Frame2::of(now);
+        let loose = (0.0, 0.5 * p.curvature_prior);
+        // Points older than the window are kept only for the long fit, and it counts only once
+        // they span most of its window: before, it is the short fit again, and holding its
+        // curvature tightly held a gap's bend (fault-gap seed 2 at 1 m/s, a 10 m row: a straight
+        // row's estimate bent to 0.02 1/m at 2.5 m, the robot 26 cm off by its end).
+        let older = kept_from < from;
+        let long = older
+            && self
+                .points
+                .iter()
+                .map(|q| q.seen_at)
+                .fold(f32::MAX, f32::min)
+                <= now.distance - LONG_SPAN * p.curvature_window;
         let prior = match self.frozen_kappa {
             Some(k) => (0.5 * k, 0.5 * p.far_open_sigma),
-            None => (0.0, 0.5 * p.curvature_prior),
+            // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
+            // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this
+            // gate, with a 20 m long fit).
+            None if long => fit_row(&self.points, here, loose)
+                .filter(|f| p.bend(f.curvature()) >= LONG_BEND)
+                .map_or(loose, |f| (f.c, 0.5 * p.curvature_sigma)),
+            None => loose,
         };
-        if let Some(f) = fit_row(&self.points, Frame2::of(now), prior) {
+        let fit = if older {
+            let recent: Vec<OdoPoint> = self
+                .points
+                .iter()
+                .filter(|q| q.seen_at >= from)
+                .copied()
+                .collect();
+            fit_row(&recent, here, prior)
+        } else {
+            fit_row(&self.points, here, prior)
+        };
+        if let Some(f) = fit {
             self.fit = Some(f);
         }
         if self.fit.is_some() {
@@ -1600,7 +1666,12 @@ mod tests {
             c.observe(Measurement::Line(seen(o, &|_| 0.0, [0.0; 2])), o, o);
             c.command(o);
         }
-        c.points.iter().map(|q| q.seen_at).fold(f32::MAX, f32::min)
+        // The window's points, not those kept for the long curvature fit.
+        c.points
+            .iter()
+            .map(|q| q.seen_at)
+            .filter(|&s| s >= c.window_from)
+            .fold(f32::MAX, f32::min)
     }
 
     #[test]
@@ -1735,12 +1806,25 @@ mod tests {
 
     /// [`drive`] with controller `c`, each measured point moved by `bias(range)` m.
     fn drive_biased(
+        c: Controller,
+        e0: f32,
+        psi0: f32,
+        row: &dyn Fn(f32) -> f32,
+        noise: f32,
+        bias: &dyn Fn(f32) -> f32,
+    ) -> (f32, f32, f32) {
+        drive_traced(c, e0, psi0, row, noise, bias, &mut |_| {})
+    }
+
+    /// [`drive_biased`], showing `trace` the controller after each of the last third's steps.
+    fn drive_traced(
         mut c: Controller,
         e0: f32,
         psi0: f32,
         row: &dyn Fn(f32) -> f32,
         noise: f32,
         bias: &dyn Fn(f32) -> f32,
+        trace: &mut dyn FnMut(&Controller),
     ) -> (f32, f32, f32) {
         let mut o = Odometry {
             x: 0.0,
@@ -1777,6 +1861,7 @@ mod tests {
                 sum += e;
                 n += 1;
                 worst = worst.max(e);
+                trace(&c);
             }
         }
         (sum / n as f32, worst, o.x)
@@ -1908,6 +1993,61 @@ mod tests {
             assert!(mean < 0.02, "{speed}: mean {mean}");
             assert!(worst < 0.05, "{speed}: worst {worst}");
         }
+    }
+
+    #[test]
+    fn a_long_curvature_fit_steadies_the_bend() {
+        // Noisy chords of a 40 m arc: over the 4 m bend window alone the curvature wanders; the
+        // long fit's prior holds it near the arc's. On white noise that costs some cross-track
+        // (the gain in the sweeps is on frames whose errors last for metres: sim/README.md,
+        // session 26), so the robot need only follow within a bound.
+        let run = |p: ControlParams| {
+            let c = Controller::new(p, 1.0).unwrap();
+            let (mut sum, mut n) = (0.0f32, 0);
+            let (mean, _, _) = drive_traced(c, 0.0, 0.0, &arc(40.0), 0.15, &|_| 0.0, &mut |c| {
+                if let Some(k) = c.curvature() {
+                    sum += (k - 1.0 / 40.0).powi(2);
+                    n += 1;
+                }
+            });
+            ((sum / n as f32).sqrt(), mean)
+        };
+        let short = ControlParams {
+            curvature_window: 0.0,
+            ..ControlParams::default()
+        };
+        let (k_short, e_short) = run(short);
+        let (k_long, e_long) = run(ControlParams::default());
+        assert!(
+            k_long < 0.4 * k_short,
+            "curvature RMS error {k_long} vs {k_short}"
+        );
+        assert!(
+            e_long < 0.025,
+            "mean cross-track {e_long} (short window: {e_short})"
+        );
+    }
+
+    #[test]
+    fn on_a_straight_row_the_long_curvature_fit_changes_nothing() {
+        // Its curvature is near zero there, so the prior stays the loose one at zero, and the
+        // window keeps its points as without it: the same track to the bit.
+        let straight = |_: f32| 0.0;
+        let with = |cw: f32| {
+            let p = ControlParams {
+                curvature_window: cw,
+                ..ControlParams::default()
+            };
+            drive_biased(
+                Controller::new(p, 1.0).unwrap(),
+                0.1,
+                0.05,
+                &straight,
+                0.05,
+                &|_| 0.0,
+            )
+        };
+        assert_eq!(with(0.0), with(ControlParams::default().curvature_window));
     }
 
     #[test]
