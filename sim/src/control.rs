@@ -1999,8 +1999,8 @@ mod tests {
     fn a_long_curvature_fit_steadies_the_bend() {
         // Noisy chords of a 40 m arc: over the 4 m bend window alone the curvature wanders; the
         // long fit's prior holds it near the arc's. On white noise that costs some cross-track
-        // (the gain in the sweeps is on frames whose errors last for metres: sim/README.md,
-        // session 26), so the robot need only follow within a bound.
+        // (1.65 → 1.91 cm; the gain in the sweeps is on frames whose errors last for metres:
+        // sim/README.md, session 26), so the robot need only follow within a bound.
         let run = |p: ControlParams| {
             let c = Controller::new(p, 1.0).unwrap();
             let (mut sum, mut n) = (0.0f32, 0);
