@@ -1349,13 +1349,9 @@ impl Controller {
         // they span most of its window: before, it is the short fit again, and holding its
         // curvature tightly held a gap's bend (fault-gap seed 2 at 1 m/s, a 10 m row: a straight
         // row's estimate bent to 0.02 1/m at 2.5 m, the robot 26 cm off by its end).
-        let older = kept_from < from;
-        let long = older
-            && self
-                .points
-                .iter()
-                .map(|q| q.seen_at)
-                .fold(f32::MAX, f32::min)
+        // Points arrive in capture order, so the oldest is the first and the window's are a tail.
+        let long = kept_from < from
+            && self.points.first().map_or(f32::MAX, |q| q.seen_at)
                 <= now.distance - LONG_SPAN * p.curvature_window;
         let prior = match self.frozen_kappa {
             Some(k) => (0.5 * k, 0.5 * p.far_open_sigma),
@@ -1367,18 +1363,8 @@ impl Controller {
                 .map_or(loose, |f| (f.c, 0.5 * p.curvature_sigma)),
             None => loose,
         };
-        let fit = if older {
-            let recent: Vec<OdoPoint> = self
-                .points
-                .iter()
-                .filter(|q| q.seen_at >= from)
-                .copied()
-                .collect();
-            fit_row(&recent, here, prior)
-        } else {
-            fit_row(&self.points, here, prior)
-        };
-        if let Some(f) = fit {
+        let recent = self.points.partition_point(|q| q.seen_at < from);
+        if let Some(f) = fit_row(&self.points[recent..], here, prior) {
             self.fit = Some(f);
         }
         if self.fit.is_some() {
