@@ -386,6 +386,21 @@ pub struct ControlParams {
     /// Off by default: at 1 m/s it lowers the straight rows' max (session 11), at 0.3 m/s it
     /// is neutral and doubles one cloudy row's heading RMS (session 14, sim/README.md).
     pub start_ramp: f32,
+    /// Spread (m) of the start prior on the row's offset at the robot's start pose, 0 = none.
+    /// The robot begins a row roughly in it and facing along it, and the first estimate,
+    /// made of a few frames that see the same crowns, can be 5–20 cm off (bumpy seed 5, gaps
+    /// seeds 4 and 7); the prior holds it until frames from further along outweigh it. Unlike
+    /// `start_ramp` it leaves a bend's own turn alone: the prior is on the offset and the
+    /// heading at the start only, which a curved row's frames agree with. The scenarios place
+    /// the robot within ±3 cm and ±1.5° (uniform: σ 1.7 cm and 0.87°), and the defaults match
+    /// that; a robot placed less well wants wider spreads (`--tune start_sigma=0.1`): from
+    /// 15 cm and 3° off, the default leaves it 2.3 cm off until the prior has faded.
+    pub start_sigma: f32,
+    /// Spread (rad) of the start prior on the row's heading at the start pose, 0 = none.
+    pub start_sigma_heading: f32,
+    /// Driving (m) from the first estimate over which the start prior's weight fades to none
+    /// (it also leaves with the window, as the start pose's points would).
+    pub start_span: f32,
     /// Seconds of driving over which [`RateLoop`] measures the platform's turning efficiency;
     /// 0 turns it off (as before session 23).
     pub rate_window: f32,
@@ -454,6 +469,9 @@ impl Default for ControlParams {
             far_open_release: 0.5,
             far_open_blind: 5.0,
             start_ramp: 0.0,
+            start_sigma: 0.02,
+            start_sigma_heading: 0.8f32.to_radians(),
+            start_span: 8.0,
             rate_window: 60.0,
             rate_prior: 1e-3,
         }
@@ -462,7 +480,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 49] = [
+    pub const NAMES: [&'static str; 52] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -510,6 +528,9 @@ impl ControlParams {
         "far_open_release",
         "far_open_blind",
         "start_ramp",
+        "start_sigma",
+        "start_sigma_heading",
+        "start_span",
         "rate_window",
         "rate_prior",
     ];
@@ -563,6 +584,9 @@ impl ControlParams {
             "far_open_release" => &mut self.far_open_release,
             "far_open_blind" => &mut self.far_open_blind,
             "start_ramp" => &mut self.start_ramp,
+            "start_sigma" => &mut self.start_sigma,
+            "start_sigma_heading" => &mut self.start_sigma_heading,
+            "start_span" => &mut self.start_span,
             "rate_window" => &mut self.rate_window,
             "rate_prior" => &mut self.rate_prior,
             "gate_reset" | "parked_reset" => {
@@ -712,6 +736,14 @@ impl ControlParams {
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
+        check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
+        check_range(
+            "control.start_sigma_heading",
+            self.start_sigma_heading,
+            0.0,
+            1.0,
+        )?;
+        check_range("control.start_span", self.start_span, 0.01, 1000.0)?;
         check_range("control.rate_window", self.rate_window, 0.0, 3600.0)?;
         check_range("control.rate_prior", self.rate_prior, 1e-6, 10.0)?;
         check_range(
@@ -855,9 +887,44 @@ struct OdoPoint {
     seen_at: f32,
 }
 
-/// Weighted least squares for y = a + b·x + c·x² with a prior (mean, spread) on c, in the
-/// frame `at`. None without two distinct abscissae.
-fn fit_row(points: &[OdoPoint], at: Frame2, (c_mean, c_sigma): (f32, f32)) -> Option<RowFit> {
+/// A prior that the row runs through a pose and along its heading, with weights 1/σ² on the
+/// offset (1/m²) and on the heading's tangent (1/rad²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PosePrior {
+    at: Odometry,
+    w_offset: f32,
+    w_heading: f32,
+}
+
+impl PosePrior {
+    /// None when both spreads are 0 (off).
+    fn new(at: Odometry, sigma_offset: f32, sigma_heading: f32) -> Option<PosePrior> {
+        let w = |s: f32| if s > 0.0 { 1.0 / (s * s) } else { 0.0 };
+        (sigma_offset > 0.0 || sigma_heading > 0.0).then(|| PosePrior {
+            at,
+            w_offset: w(sigma_offset),
+            w_heading: w(sigma_heading),
+        })
+    }
+
+    /// This prior with `share` of its weight; None at none.
+    fn faded(self, share: f32) -> Option<PosePrior> {
+        (share > 0.0).then(|| PosePrior {
+            w_offset: self.w_offset * share.min(1.0),
+            w_heading: self.w_heading * share.min(1.0),
+            ..self
+        })
+    }
+}
+
+/// Weighted least squares for y = a + b·x + c·x² with a prior (mean, spread) on c and, if
+/// given, a pose prior, in the frame `at`. None without two distinct abscissae among the points.
+fn fit_row(
+    points: &[OdoPoint],
+    pose: Option<&PosePrior>,
+    at: Frame2,
+    (c_mean, c_sigma): (f32, f32),
+) -> Option<RowFit> {
     // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
@@ -876,6 +943,24 @@ fn fit_row(points: &[OdoPoint], at: Frame2, (c_mean, c_sigma): (f32, f32)) -> Op
     }
     if xs.1 - xs.0 < 0.3 {
         return None;
+    }
+    if let Some(q) = pose {
+        // The curve's height and slope at the pose are linear in (a, b, c).
+        let (x, y) = at.local((q.at.x, q.at.y));
+        let x = f64::from(x);
+        let slope = f64::from(wrap(q.at.yaw - at.yaw).tan());
+        for (basis, target, w) in [
+            ([1.0, x, x * x], f64::from(y), q.w_offset),
+            ([0.0, 1.0, 2.0 * x], slope, q.w_heading),
+        ] {
+            let w = f64::from(w);
+            for (i, bi) in basis.iter().enumerate() {
+                for (j, bj) in basis.iter().enumerate() {
+                    m[i][j] += w * bi * bj;
+                }
+                v[i] += w * bi * target;
+            }
+        }
     }
     let prior = 1.0 / f64::from(c_sigma * c_sigma);
     m[2][2] += prior;
@@ -923,6 +1008,8 @@ pub struct Controller {
     /// never moved back when the window grows again. Older points are kept only for the long
     /// curvature fit (`curvature_window`).
     window_from: f32,
+    /// Where the row ran at the start, by assumption (`ControlParams::start_sigma`).
+    start_prior: Option<PosePrior>,
     fit: Option<RowFit>,
     last_good: f32,
     gate: Gate,
@@ -964,6 +1051,7 @@ impl Controller {
             cruise,
             points: Vec::new(),
             window_from: f32::MIN,
+            start_prior: None,
             fit: None,
             last_good: 0.0,
             gate: Gate::Waiting,
@@ -1338,6 +1426,9 @@ impl Controller {
             self.window_from = f32::MIN;
         }
         self.dropped = 0;
+        if self.started.is_none() {
+            self.start_prior = PosePrior::new(at, p.start_sigma, p.start_sigma_heading);
+        }
         self.points.extend(kept);
         self.window_from = self.window_from.max(now.distance - window);
         let from = self.window_from;
@@ -1345,6 +1436,12 @@ impl Controller {
         self.points.retain(|q| q.seen_at >= kept_from);
         let here = Frame2::of(now);
         let loose = (0.0, 0.5 * p.curvature_prior);
+        // The start prior fades out over `start_span` (a cut left a step in the estimate where
+        // the start was off by more than the prior allows), and leaves with the fit's window.
+        let start_prior = self
+            .start_prior
+            .and_then(|q| q.faded(1.0 - (now.distance - q.at.distance) / p.start_span));
+        let start = |from: f32| start_prior.as_ref().filter(|q| q.at.distance >= from);
         // Points older than the window are kept only for the long fit, and it counts only once
         // they span most of its window: before, it is the short fit again, and holding its
         // curvature tightly held a gap's bend (fault-gap seed 2 at 1 m/s, a 10 m row: a straight
@@ -1358,13 +1455,13 @@ impl Controller {
             // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
             // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this
             // gate, with a 20 m long fit).
-            None if long => fit_row(&self.points, here, loose)
+            None if long => fit_row(&self.points, start(kept_from), here, loose)
                 .filter(|f| p.bend(f.curvature()) >= LONG_BEND)
                 .map_or(loose, |f| (f.c, 0.5 * p.curvature_sigma)),
             None => loose,
         };
         let recent = self.points.partition_point(|q| q.seen_at < from);
-        if let Some(f) = fit_row(&self.points[recent..], here, prior) {
+        if let Some(f) = fit_row(&self.points[recent..], start(from), here, prior) {
             self.fit = Some(f);
         }
         if self.fit.is_some() {
@@ -1853,13 +1950,36 @@ mod tests {
         (sum / n as f32, worst, o.x)
     }
 
+    /// The default tuning without the start prior, for tests of what comes after the start:
+    /// their robots do not start on the row.
+    fn without_start_prior() -> ControlParams {
+        ControlParams {
+            start_sigma: 0.0,
+            start_sigma_heading: 0.0,
+            ..ControlParams::default()
+        }
+    }
+
     #[test]
     fn controller_converges_to_a_straight_line_from_offset_and_yaw() {
+        // Starts well outside the start prior (2 cm, 0.8°): without it the robot is on the line
+        // within 5 mm over the last third. With it the estimate leans toward the start pose
+        // until the prior has faded (8 m): 2.3 cm at 6–9 m from 15 cm and 3° off at 0.3 m/s
+        // (at 1 m/s the last third, 20–30 m, is past the fade: 0.006 mm).
         for &(e0, psi0) in &[(0.1, 0.0), (-0.15, 0.05), (0.0, -0.1)] {
             for speed in [0.3, 1.0] {
-                let (_, worst, x) = drive(e0, psi0, speed, &|_| 0.0, 0.0);
-                assert!(worst < 0.005, "{e0} {psi0} {speed}: {worst}");
-                assert!(x > speed * 25.0, "made progress: {x}");
+                for (p, bound) in [
+                    (without_start_prior(), 0.005),
+                    (ControlParams::default(), 0.03),
+                ] {
+                    let c = Controller::new(p, speed).unwrap();
+                    let (_, worst, x) = drive_biased(c, e0, psi0, &|_| 0.0, 0.0, &|_| 0.0);
+                    assert!(
+                        worst < bound,
+                        "{e0} {psi0} {speed}: {worst} (bound {bound})"
+                    );
+                    assert!(x > speed * 25.0, "made progress: {x}");
+                }
             }
         }
     }
@@ -1948,7 +2068,7 @@ mod tests {
             let mut c = Controller::new(
                 ControlParams {
                     start_ramp: ramp,
-                    ..ControlParams::default()
+                    ..without_start_prior()
                 },
                 1.0,
             )
@@ -1969,6 +2089,76 @@ mod tests {
             );
             assert_eq!(yaw_rate(0.0, d), full);
         }
+    }
+
+    #[test]
+    fn the_start_prior_damps_a_bad_first_frame_and_then_fades() {
+        let controller = |p: ControlParams| Controller::new(p, 1.0).unwrap();
+        let at = |x: f32| Odometry {
+            x,
+            y: 0.0,
+            yaw: 0.0,
+            distance: x,
+        };
+        // A straight row 3 cm to the left; the first frame sees it 9 cm to the left.
+        let first = |c: &mut Controller| {
+            c.observe(
+                Measurement::Line(seen(at(0.0), &|_| 0.03, [0.06; 2])),
+                at(0.0),
+                at(0.0),
+            );
+            -c.errors(at(0.0)).unwrap().0
+        };
+        let (mut off, mut on) = (
+            controller(without_start_prior()),
+            controller(ControlParams::default()),
+        );
+        let (free, held) = (first(&mut off), first(&mut on));
+        assert!((free - 0.09).abs() < 1e-3, "{free}");
+        assert!(
+            held.abs() < 0.045,
+            "the prior holds the first estimate, {held} m"
+        );
+        // Good frames for 40 m: the prior fades over its 8 m, and the estimates agree again.
+        for k in 1..=400 {
+            let o = at(0.1 * k as f32);
+            for c in [&mut off, &mut on] {
+                c.observe(Measurement::Line(seen(o, &|_| 0.03, [0.0; 2])), o, o);
+            }
+        }
+        let end = at(40.0);
+        let (a, b) = (off.errors(end).unwrap(), on.errors(end).unwrap());
+        assert!(
+            (a.0 - b.0).abs() < 1e-4 && (a.1 - b.1).abs() < 1e-5,
+            "{a:?} {b:?}"
+        );
+    }
+
+    #[test]
+    fn the_start_prior_agrees_with_a_bend() {
+        // On a 40 m arc the first frame's chord says little of the bend; the prior, on the
+        // robot's start pose along its tangent, says the rest.
+        let r = 40.0f32;
+        let row = |x: f32| r - (r * r - x * x).max(0.0).sqrt();
+        let start = Odometry {
+            x: 0.0,
+            y: 0.0,
+            yaw: 0.0,
+            distance: 0.0,
+        };
+        let first_curvature = |p: ControlParams| {
+            let mut c = Controller::new(p, 1.0).unwrap();
+            c.observe(Measurement::Line(seen(start, &row, [0.0; 2])), start, start);
+            c.curvature().unwrap()
+        };
+        let (free, held) = (
+            first_curvature(without_start_prior()),
+            first_curvature(ControlParams::default()),
+        );
+        assert!(
+            (held - 1.0 / r).abs() < 0.5 * (free - 1.0 / r).abs(),
+            "{free} {held}"
+        );
     }
 
     #[test]
@@ -2095,15 +2285,15 @@ mod tests {
                 }
             })
             .collect();
-        let f = fit_row(&pts, at, (0.0, 1.0)).unwrap();
+        let f = fit_row(&pts, None, at, (0.0, 1.0)).unwrap();
         assert!((f.a - 0.1).abs() < 1e-3, "{f:?}");
         assert!((f.b + 0.05).abs() < 1e-3, "{f:?}");
         assert!((f.c - 0.01).abs() < 1e-3, "{f:?}");
         // A tight prior wins over the points, and pulls c towards its mean, not towards 0.
-        let held = fit_row(&pts, at, (0.02, 1e-5)).unwrap();
+        let held = fit_row(&pts, None, at, (0.02, 1e-5)).unwrap();
         assert!((held.c - 0.02).abs() < 1e-4, "{held:?}");
         let same_x: Vec<OdoPoint> = pts.iter().map(|p| OdoPoint { x: 3.0, ..*p }).collect();
-        assert!(fit_row(&same_x, Frame2::of(Odometry::default()), (0.0, 1.0)).is_none());
+        assert!(fit_row(&same_x, None, Frame2::of(Odometry::default()), (0.0, 1.0)).is_none());
     }
 
     #[test]
@@ -2586,7 +2776,7 @@ mod tests {
         // Learn the width quickly from frames with both edges, 0.55 m from the centre.
         let mut p = ControlParams {
             half_width_gain: 0.5,
-            ..ControlParams::default()
+            ..without_start_prior()
         };
         let mut c = Controller::new(p.clone(), 1.0).unwrap();
         assert_eq!(c.half_width(), p.half_width, "the prior before any frame");
@@ -2720,7 +2910,7 @@ mod tests {
 
     #[test]
     fn innovation_gate_drops_outliers_then_restarts_on_a_moved_line() {
-        let mut c = Controller::new(ControlParams::default(), 1.0).unwrap();
+        let mut c = Controller::new(without_start_prior(), 1.0).unwrap();
         let o = Odometry::default();
         let shifted = |dy: f32| seen(o, &move |_| dy, [0.0, 0.0]);
         for _ in 0..3 {
@@ -2759,7 +2949,7 @@ mod tests {
         let dropped_before_restart = |parked_reset: u32| {
             let params = ControlParams {
                 parked_reset,
-                ..ControlParams::default()
+                ..without_start_prior()
             };
             let mut c = Controller::new(params, 1.0).unwrap();
             for _ in 0..3 {
