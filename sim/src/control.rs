@@ -1436,8 +1436,8 @@ impl Controller {
         self.points.retain(|q| q.seen_at >= kept_from);
         let here = Frame2::of(now);
         let loose = (0.0, 0.5 * p.curvature_prior);
-        // The start prior fades out over `start_span` (a cut left a step in the estimate where
-        // the start was off by more than the prior allows), and leaves with the fit's window.
+        // The start prior fades out over `start_span`, so the estimate does not step where the
+        // start was off by more than it allows, and leaves with the fit's window.
         let start_prior = self
             .start_prior
             .and_then(|q| q.faded(1.0 - (now.distance - q.at.distance) / p.start_span));
