@@ -909,9 +909,10 @@ impl PosePrior {
 
     /// This prior with `share` of its weight; None at none.
     fn faded(self, share: f32) -> Option<PosePrior> {
-        (share > 0.0).then(|| PosePrior {
-            w_offset: self.w_offset * share.min(1.0),
-            w_heading: self.w_heading * share.min(1.0),
+        let share = share.min(1.0);
+        (share > 0.0).then_some(PosePrior {
+            w_offset: self.w_offset * share,
+            w_heading: self.w_heading * share,
             ..self
         })
     }
@@ -928,18 +929,22 @@ fn fit_row(
     // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
-    let mut xs = (f32::MAX, f32::MIN);
-    for p in points {
-        let (x, y) = at.local((p.x, p.y));
-        xs = (xs.0.min(x), xs.1.max(x));
-        let basis = [1.0, f64::from(x), f64::from(x) * f64::from(x)];
-        let w = f64::from(p.w);
+    // One weighted observation `basis · (a, b, c) = target`.
+    let mut observe = |basis: [f64; 3], target: f64, w: f32| {
+        let w = f64::from(w);
         for (i, bi) in basis.iter().enumerate() {
             for (j, bj) in basis.iter().enumerate() {
                 m[i][j] += w * bi * bj;
             }
-            v[i] += w * bi * f64::from(y);
+            v[i] += w * bi * target;
         }
+    };
+    let mut xs = (f32::MAX, f32::MIN);
+    for p in points {
+        let (x, y) = at.local((p.x, p.y));
+        xs = (xs.0.min(x), xs.1.max(x));
+        let x64 = f64::from(x);
+        observe([1.0, x64, x64 * x64], f64::from(y), p.w);
     }
     if xs.1 - xs.0 < 0.3 {
         return None;
@@ -949,18 +954,8 @@ fn fit_row(
         let (x, y) = at.local((q.at.x, q.at.y));
         let x = f64::from(x);
         let slope = f64::from(wrap(q.at.yaw - at.yaw).tan());
-        for (basis, target, w) in [
-            ([1.0, x, x * x], f64::from(y), q.w_offset),
-            ([0.0, 1.0, 2.0 * x], slope, q.w_heading),
-        ] {
-            let w = f64::from(w);
-            for (i, bi) in basis.iter().enumerate() {
-                for (j, bj) in basis.iter().enumerate() {
-                    m[i][j] += w * bi * bj;
-                }
-                v[i] += w * bi * target;
-            }
-        }
+        observe([1.0, x, x * x], f64::from(y), q.w_offset);
+        observe([0.0, 1.0, 2.0 * x], slope, q.w_heading);
     }
     let prior = 1.0 / f64::from(c_sigma * c_sigma);
     m[2][2] += prior;
