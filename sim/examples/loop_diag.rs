@@ -3,10 +3,11 @@
 //! true errors at that moment. For finding where error and contacts come from.
 //!
 //! `cargo run --release -p goji-sim --example loop_diag -- PRESET SEED SPEED LENGTH [THREADS]`
-//! (env `FRAMES=1` prints every frame, `STEPS=1` the truth, the estimate and the command every
-//! 0.1 s; always a summary of measurement bias and noise, and per metre the cross-track error
-//! beside the free corridor's offset from the midline, the estimate's error and the robot's
-//! distance from its estimate; `TUNE=name=value,…` sets controller tunings, `ODO=SPEC` the
+//! (env `FRAMES=1` prints every frame with the far-open cue's width, `STEPS=1` the truth, the
+//! estimate, the command and how far the odometry has drifted from the truth every 0.1 s;
+//! always a summary of measurement bias and noise, and per metre the cross-track error beside
+//! the free corridor's offset from the midline, the estimate's error and the robot's distance
+//! from its estimate; `TUNE=name=value,…` sets controller tunings, `ODO=SPEC` the
 //! odometry as `goji sim --odometry SPEC` does).
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopEvent, LoopObserver, StepRecord};
@@ -64,7 +65,7 @@ impl LoopObserver for Diag {
         let m = s.pose.position.x.max(0.0) as usize;
         if self.steps && (s.t * 100.0).round() as i32 % 10 == 0 {
             println!(
-                "step t {:.1} x {:.2} ct {:+.3} he {:+.2}° est {:?} cmd ω {:+.4} v {:.2} yaw_rate {:+.4}",
+                "step t {:.1} x {:.2} ct {:+.3} he {:+.2}° est {:?} cmd ω {:+.4} v {:.2} yaw_rate {:+.4} odo−true yaw {:+.3}° y {:+.3}",
                 s.t,
                 s.pose.position.x,
                 s.cross_track,
@@ -75,7 +76,9 @@ impl LoopObserver for Diag {
                 )),
                 s.command.yaw_rate,
                 s.command.speed,
-                s.pose.yaw_rate
+                s.pose.yaw_rate,
+                (s.odometry.yaw - s.pose.yaw).to_degrees(),
+                s.odometry.y - s.pose.position.y
             );
         }
         if self.per_metre.len() <= m {
@@ -102,6 +105,25 @@ impl LoopObserver for Diag {
         }
     }
 
+    fn on_frame_stages(&mut self, r: &FrameRecord, frame: &Frame, ws: &goji_core::Workspace) {
+        if self.frames {
+            // Plant share of the net output in 9-row bands around the line's upper three vertex
+            // rows (far first): how much canopy bounds the corridor there.
+            let (w, g) = (frame.width, ws.grey());
+            let band = |row: usize| {
+                let rows = row.saturating_sub(4)..(row + 5).min(frame.height);
+                let n = rows.len() * w;
+                let plant = rows
+                    .flat_map(|y| g.get(y * w..(y + 1) * w).unwrap_or(&[]))
+                    .filter(|&&v| v >= 128)
+                    .count();
+                plant as f32 / n.max(1) as f32
+            };
+            println!("bands {:.2} {:.2} {:.2}", band(0), band(69), band(138));
+        }
+        self.on_frame(r, frame);
+    }
+
     fn on_frame(&mut self, r: &FrameRecord, frame: &Frame) {
         if (self.dump.0..=self.dump.1).contains(&r.index) {
             let path = std::path::PathBuf::from(format!("/tmp/loop-diag-{:04}.png", r.index));
@@ -117,9 +139,10 @@ impl LoopObserver for Diag {
         }
         if self.frames {
             println!(
-                "frame {:4} share {:.3} x {:6.2} ct {:+.3} he {:+.2}° meas {} conf {:3} {:?} line_err {:?} oct {:?}",
+                "frame {:4} share {:.3} far {:4.2} x {:6.2} ct {:+.3} he {:+.2}° meas {} conf {:3} {:?} line_err {:?} oct {:?}",
                 r.index,
                 r.lower_plant_share,
+                r.far_width.unwrap_or(f32::NAN),
                 r.pose.position.x,
                 s.cross_track,
                 s.heading_error.to_degrees(),

@@ -190,6 +190,8 @@ pub struct FrameRecord {
     /// Net-plant share of the frame (row-end cue; the name is from when it was the lower two
     /// thirds).
     pub lower_plant_share: f32,
+    /// Ground width of the octagon's top edge (m; the far-open cue), where the GA ran.
+    pub far_width: Option<f32>,
     /// Wall time of the render (s).
     pub render_s: f32,
     /// Wall time of the detection (s).
@@ -530,6 +532,7 @@ pub fn run(
                 truth,
                 line_error_px,
                 lower_plant_share: share,
+                far_width,
                 render_s: (t1 - t0).as_secs_f32(),
                 detect_s: (t2 - t1).as_secs_f32(),
                 segment_s: (t_seg - t1).as_secs_f32(),
