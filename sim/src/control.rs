@@ -2222,6 +2222,53 @@ mod tests {
     }
 
     #[test]
+    fn a_gyro_bias_bends_the_odometry_frame_and_the_fit_takes_it_up() {
+        // A straight row driven at 0.3 m/s for 100 s with a gyro 0.025°/s off (2.5 times the
+        // simulated residual's spread): in the odometry frame the row is an arc of curvature
+        // bias / speed, and the quadratic fit takes that up. What it cannot take up: each
+        // frame's points lie on the tangent at its capture pose, outside the arc the robot
+        // then drives by κ·r²/2, so the robot settles 1–2 cm to the outside (with points at
+        // 1.9 and 6.5 m weighted as on a straight row, κ times their weighted r² of 17 m², over
+        // 2, is 1.2 cm).
+        let speed = 0.3;
+        for bias in [0.025f32, -0.025].map(f32::to_radians) {
+            let mut c = Controller::new(ControlParams::default(), speed).unwrap();
+            let (mut truth, mut odo) = (Odometry::default(), Odometry::default());
+            let mut pending: Option<(GroundLine, Odometry)> = None;
+            let dt = 0.01;
+            for k in 0..10_000 {
+                if k % 10 == 0 {
+                    if let Some((g, at)) = pending.take() {
+                        c.observe(Measurement::Line(g), at, odo);
+                    }
+                    pending = Some((seen(truth, &|_| 0.0, [0.0; 2]), odo));
+                }
+                let cmd = c.command(odo);
+                for (o, rate) in [(&mut truth, cmd.yaw_rate), (&mut odo, cmd.yaw_rate + bias)] {
+                    o.yaw += rate * dt;
+                    o.x += cmd.speed * o.yaw.cos() * dt;
+                    o.y += cmd.speed * o.yaw.sin() * dt;
+                    o.distance += cmd.speed * dt;
+                }
+            }
+            let apparent = bias / speed;
+            let kappa = c.curvature().unwrap();
+            assert!(
+                (kappa - apparent).abs() < 0.15 * apparent.abs(),
+                "fit {kappa} 1/m, apparent {apparent} 1/m"
+            );
+            // Off to the outside of the apparent arc: right of the row for a left-turning bias.
+            let off = truth.y * bias.signum();
+            assert!((-0.02..-0.01).contains(&off), "{} m off", truth.y);
+            assert!(
+                truth.yaw.abs() < 0.1f32.to_radians(),
+                "{}°",
+                truth.yaw.to_degrees()
+            );
+        }
+    }
+
+    #[test]
     fn controller_follows_a_40_m_arc() {
         for r in [40.0f32, -40.0] {
             let row = move |x: f32| r.signum() * (r.abs() - (r * r - x * x).max(0.0).sqrt());
