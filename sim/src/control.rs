@@ -1868,6 +1868,14 @@ mod tests {
         }
     }
 
+    /// One step of `dt` seconds of a unicycle turning at `yaw_rate`, then moving at `speed`.
+    fn advance(o: &mut Odometry, speed: f32, yaw_rate: f32, dt: f32) {
+        o.yaw += yaw_rate * dt;
+        o.x += speed * o.yaw.cos() * dt;
+        o.y += speed * o.yaw.sin() * dt;
+        o.distance += speed * dt;
+    }
+
     /// Drives a unicycle with the controller along `row`, measured at 10 Hz with 0.1 s latency
     /// and uniform point noise of ±`noise` m. Returns (mean |e|, max |e|) over the last third and
     /// the distance made along x.
@@ -1930,10 +1938,7 @@ mod tests {
                 }
             }
             let cmd = c.command(o);
-            o.yaw += cmd.yaw_rate * dt;
-            o.x += cmd.speed * o.yaw.cos() * dt;
-            o.y += cmd.speed * o.yaw.sin() * dt;
-            o.distance += cmd.speed * dt;
+            advance(&mut o, cmd.speed, cmd.yaw_rate, dt);
             if k > steps * 2 / 3 {
                 let e = (o.y - row(o.x)).abs();
                 sum += e;
@@ -2135,12 +2140,7 @@ mod tests {
         // robot's start pose along its tangent, says the rest.
         let r = 40.0f32;
         let row = |x: f32| r - (r * r - x * x).max(0.0).sqrt();
-        let start = Odometry {
-            x: 0.0,
-            y: 0.0,
-            yaw: 0.0,
-            distance: 0.0,
-        };
+        let start = Odometry::default();
         let first_curvature = |p: ControlParams| {
             let mut c = Controller::new(p, 1.0).unwrap();
             c.observe(Measurement::Line(seen(start, &row, [0.0; 2])), start, start);
@@ -2244,12 +2244,8 @@ mod tests {
                     pending = Some((seen(truth, &|_| 0.0, [0.0; 2]), odo));
                 }
                 let cmd = c.command(odo);
-                for (o, rate) in [(&mut truth, cmd.yaw_rate), (&mut odo, cmd.yaw_rate + bias)] {
-                    o.yaw += rate * dt;
-                    o.x += cmd.speed * o.yaw.cos() * dt;
-                    o.y += cmd.speed * o.yaw.sin() * dt;
-                    o.distance += cmd.speed * dt;
-                }
+                advance(&mut truth, cmd.speed, cmd.yaw_rate, dt);
+                advance(&mut odo, cmd.speed, cmd.yaw_rate + bias, dt);
             }
             let apparent = bias / speed;
             let kappa = c.curvature().unwrap();
@@ -2393,10 +2389,7 @@ mod tests {
                 frozen = frozen.or(c.frozen_curvature());
             }
             let cmd = c.command(o);
-            o.yaw += cmd.yaw_rate * dt;
-            o.x += cmd.speed * o.yaw.cos() * dt;
-            o.y += cmd.speed * o.yaw.sin() * dt;
-            o.distance += cmd.speed * dt;
+            advance(&mut o, cmd.speed, cmd.yaw_rate, dt);
             if open {
                 worst = worst.max((o.y - row(o.x)).abs());
             }
