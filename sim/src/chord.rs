@@ -38,6 +38,8 @@ pub enum Side {
 pub struct ChordBias {
     table: [[(f32, f32); 4]; 3],
     len: [usize; 3],
+    /// Whether each table's last (farthest) entry is the far vertex I.
+    far: [bool; 3],
 }
 
 impl ChordBias {
@@ -83,7 +85,13 @@ impl ChordBias {
             left.as_ref().map(|l| (vec![l], half_width)),
             right.as_ref().map(|r| (vec![r], -half_width)),
         ];
-        for ((table, len), line) in out.table.iter_mut().zip(&mut out.len).zip(lines) {
+        for (((table, len), far), line) in out
+            .table
+            .iter_mut()
+            .zip(&mut out.len)
+            .zip(&mut out.far)
+            .zip(lines)
+        {
             let Some((sides, offset)) = line else {
                 continue;
             };
@@ -101,13 +109,29 @@ impl ChordBias {
                 if let Some(slot) = table.get_mut(*len) {
                     *slot = (g.x, (g.y - offset - curve(g.x)) / k);
                     *len += 1;
+                    *far = vertex == 0;
                 }
             }
             if *len < 2 {
                 *len = 0;
+                *far = false;
             }
         }
         out
+    }
+
+    /// The table with the far vertex's bias multiplied by `scale`. The model images the edges
+    /// on the ground; the detector sees the crowns' silhouettes, and on the curved preset its far
+    /// vertex sat 1.5 times as far inside the bend as modelled (mean over ten seeds at 1 m/s,
+    /// −7.6 against −5.1 m·m per unit curvature at 6.5 m; `examples/chord_check.rs`), while
+    /// the near vertices' residuals stay within a few millimetres of the model.
+    pub fn with_far_scale(mut self, scale: f32) -> ChordBias {
+        for ((table, &len), &far) in self.table.iter_mut().zip(&self.len).zip(&self.far) {
+            if let (true, Some(last)) = (far, len.checked_sub(1).and_then(|i| table.get_mut(i))) {
+                last.1 *= scale;
+            }
+        }
+        self
     }
 
     /// A table given directly: (range, bias per unit curvature) pairs, nearest first, for all
@@ -117,6 +141,7 @@ impl ChordBias {
         ChordBias {
             table: [table; 3],
             len: [4; 3],
+            far: [true; 3],
         }
     }
 
@@ -315,6 +340,29 @@ mod tests {
                 q[3]
             );
         }
+    }
+
+    /// The far-vertex factor moves the far vertex's bias only, and 1 is the model itself.
+    #[test]
+    fn the_far_scale_moves_the_far_vertex_only() {
+        let model = ChordBias::of(&camera(), 0.65, true);
+        assert_eq!(model.with_far_scale(1.0), model);
+        let scaled = model.with_far_scale(1.5);
+        for side in [Side::Centre, Side::Left, Side::Right] {
+            let i = side as usize;
+            let (m, s) = (&model.table[i], &scaled.table[i]);
+            assert!(model.far[i], "{side:?}: the far vertex is tabulated");
+            assert_eq!(m[..3], s[..3], "{side:?}");
+            assert_eq!(s[3].0, m[3].0);
+            assert!((s[3].1 - 1.5 * m[3].1).abs() < 1e-6, "{side:?}: {:?}", s[3]);
+            let beyond = m[3].0 + 1.0;
+            let (a, b) = (scaled.at(side, beyond, 0.01), model.at(side, beyond, 0.01));
+            assert!((a - 1.5 * b).abs() < 1e-6, "{side:?}: {a} vs {b}");
+        }
+        // Without the far vertex in a table, nothing moves.
+        let mut near = model;
+        near.far = [false; 3];
+        assert_eq!(near.with_far_scale(2.0), near);
     }
 
     #[test]

@@ -349,11 +349,14 @@ pub fn run(
     let mut light_rng = Rng::new(scenario.light_seed());
     let lighting = Lighting::sample(scenario.category, h0, &mut light_rng);
     let mut controller = Controller::new(cfg.control.clone(), scenario.speed)?;
-    controller.set_chord_bias(crate::chord::ChordBias::of(
-        &robot.camera_in_level_frame(0.0, 0.0)?,
-        cfg.control.half_width,
-        cfg.detector.edges.is_some_and(|e| e.far_quadratic),
-    ));
+    controller.set_chord_bias(
+        crate::chord::ChordBias::of(
+            &robot.camera_in_level_frame(0.0, 0.0)?,
+            cfg.control.half_width,
+            cfg.detector.edges.is_some_and(|e| e.far_quadratic),
+        )
+        .with_far_scale(cfg.control.chord_far_scale),
+    );
     let mut ws = Box::new(Workspace::new());
     let mut ga_rng = SplitMix64::new(mix64(scenario.seed ^ 0x6A_0001));
     let events = Events::default();

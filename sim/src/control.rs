@@ -347,6 +347,13 @@ pub struct ControlParams {
     /// the robot's own weave. Apart from `curvature_ref`: bent rows' estimates run low (−0.012 on
     /// a −0.0157 1/m row), so at 1/80 m the correction held itself too small.
     pub chord_ref: f32,
+    /// Factor on the chord model's bias at the far vertex (see
+    /// [`crate::chord::ChordBias::with_far_scale`]; 1 = the model as it is). The detector's far
+    /// vertex sits 1.5 times as far inside a bend as modelled (session 29), but at 1.5 the
+    /// curved rows at 1 m/s went 2.59 → 2.51 cm mean and 9.6 → 11.2 cm max over ten seeds (seed
+    /// 5's last 4 m: the fit held at the far-open cue carried −0.0205 1/m on a −0.0191 row, and
+    /// the robot ended 13.8 cm off, against 5.9), so the default stays 1.
+    pub chord_far_scale: f32,
     /// Width of the soil across the top of the image (on the ground, in corridor widths) above
     /// which the row's far end counts as open: the row ends within about 4.5 m, or a gap shows
     /// the headland or the next row. Mid-row it is 0.7–1.3; it passes 1.5 some 4.4 m before a
@@ -462,6 +469,7 @@ impl Default for ControlParams {
             end_hold_distance: 2.5,
             chord_correction: 1.0,
             chord_ref: 0.006,
+            chord_far_scale: 1.0,
             far_open_factor: 1.5,
             far_open_lookback: 2.0,
             far_open_sigma: 0.002,
@@ -480,7 +488,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 52] = [
+    pub const NAMES: [&'static str; 53] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -521,6 +529,7 @@ impl ControlParams {
         "end_hold_distance",
         "chord_correction",
         "chord_ref",
+        "chord_far_scale",
         "far_open_factor",
         "far_open_lookback",
         "far_open_sigma",
@@ -577,6 +586,7 @@ impl ControlParams {
             "end_hold_distance" => &mut self.end_hold_distance,
             "chord_correction" => &mut self.chord_correction,
             "chord_ref" => &mut self.chord_ref,
+            "chord_far_scale" => &mut self.chord_far_scale,
             "far_open_factor" => &mut self.far_open_factor,
             "far_open_lookback" => &mut self.far_open_lookback,
             "far_open_sigma" => &mut self.far_open_sigma,
@@ -724,6 +734,7 @@ impl ControlParams {
         )?;
         check_range("control.chord_correction", self.chord_correction, 0.0, 2.0)?;
         check_range("control.chord_ref", self.chord_ref, 1e-4, 1.0)?;
+        check_range("control.chord_far_scale", self.chord_far_scale, 0.0, 5.0)?;
         check_range("control.far_open_factor", self.far_open_factor, 0.0, 20.0)?;
         check_range(
             "control.far_open_lookback",
