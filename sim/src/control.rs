@@ -349,10 +349,11 @@ pub struct ControlParams {
     pub chord_ref: f32,
     /// Factor on the chord model's bias at the far vertex (see
     /// [`crate::chord::ChordBias::with_far_scale`]; 1 = the model as it is). The detector's far
-    /// vertex sits 1.5 times as far inside a bend as modelled (session 29), but at 1.5 the
-    /// curved rows at 1 m/s went 2.59 → 2.51 cm mean and 9.6 → 11.2 cm max over ten seeds (seed
-    /// 5's last 4 m: the fit held at the far-open cue carried −0.0205 1/m on a −0.0191 row, and
-    /// the robot ended 13.8 cm off, against 5.9), so the default stays 1.
+    /// vertex sits 1.5 times as far inside a bend as modelled (session 29, ten curved seeds at
+    /// 1 m/s). Alone, at 1.5, curved rows at 1 m/s went 2.59 → 2.51 cm mean and 9.6 → 11.2 cm
+    /// max (seed 5's last 4 m: the fit held at the far-open cue carried −0.0205 1/m on a
+    /// −0.0191 row, and the robot ended 13.8 cm off, against 5.9); with `far_open_long` it is
+    /// the default.
     pub chord_far_scale: f32,
     /// Width of the soil across the top of the image (on the ground, in corridor widths) above
     /// which the row's far end counts as open: the row ends within about 4.5 m, or a gap shows
@@ -386,6 +387,16 @@ pub struct ControlParams {
     /// robot ran 10–16 cm wide over the last 3 m. A bend is one the estimate has shown over
     /// all the remembered path (4 m), at half of `curvature_ref` or more, and the robot drove.
     pub far_open_blind: f32,
+    /// Where the long curvature fit (`curvature_window`) bends, it is the estimate the path
+    /// remembers for the far-open cue (the fit and the curvature held from `far_open_lookback`
+    /// before it) instead of the short window's (0 = the short window's, 1 = the long fit's).
+    /// A bend's 4 m window follows the last crowns before a row's end; 12 m of points follow
+    /// them less. With `chord_far_scale` 1.5 (session 29, ten seeds, 30 m rows), curved rows
+    /// went 2.59 → 2.46 cm mean at 1 m/s and 2.58 → 2.39 cm at 0.3 m/s, and their max fell on 14
+    /// of the 20 runs (0.3 m/s seed 3 9.6 → 5.3 cm, seed 4 10.3 → 6.9 cm, seed 6 17.4 → 15.2 cm);
+    /// curved seed 6 at 1 m/s rose 9.5 → 12.4 cm (a gap 23–25 m in, whose confident frames
+    /// came 25–48 px off, takes both estimates 8 cm off before the cue).
+    pub far_open_long: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
@@ -469,13 +480,14 @@ impl Default for ControlParams {
             end_hold_distance: 2.5,
             chord_correction: 1.0,
             chord_ref: 0.006,
-            chord_far_scale: 1.0,
+            chord_far_scale: 1.5,
             far_open_factor: 1.5,
             far_open_lookback: 2.0,
             far_open_sigma: 0.002,
             far_open_gate: 0.05,
             far_open_release: 0.5,
             far_open_blind: 5.0,
+            far_open_long: 1.0,
             start_ramp: 0.0,
             start_sigma: 0.02,
             start_sigma_heading: 0.8f32.to_radians(),
@@ -488,7 +500,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 53] = [
+    pub const NAMES: [&'static str; 54] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -536,6 +548,7 @@ impl ControlParams {
         "far_open_gate",
         "far_open_release",
         "far_open_blind",
+        "far_open_long",
         "start_ramp",
         "start_sigma",
         "start_sigma_heading",
@@ -593,6 +606,7 @@ impl ControlParams {
             "far_open_gate" => &mut self.far_open_gate,
             "far_open_release" => &mut self.far_open_release,
             "far_open_blind" => &mut self.far_open_blind,
+            "far_open_long" => &mut self.far_open_long,
             "start_ramp" => &mut self.start_ramp,
             "start_sigma" => &mut self.start_sigma,
             "start_sigma_heading" => &mut self.start_sigma_heading,
@@ -746,6 +760,7 @@ impl ControlParams {
         check_range("control.far_open_gate", self.far_open_gate, 0.0, 1.0)?;
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
+        check_range("control.far_open_long", self.far_open_long, 0.0, 1.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
         check_range(
@@ -1046,6 +1061,8 @@ pub struct Controller {
     chord: ChordBias,
     /// Odometry distance of the first estimate (for `start_ramp`).
     started: Option<f32>,
+    /// The latest frame's long curvature fit, where it bends (`far_open_long`).
+    long_fit: Option<RowFit>,
 }
 
 impl Controller {
@@ -1069,6 +1086,7 @@ impl Controller {
             share_mean: None,
             path: VecDeque::new(),
             frozen_kappa: None,
+            long_fit: None,
             narrow_since: None,
             blind_until: None,
             chord: ChordBias::default(),
@@ -1456,15 +1474,17 @@ impl Controller {
         let long = kept_from < from
             && self.points.first().map_or(f32::MAX, |q| q.seen_at)
                 <= now.distance - LONG_SPAN * p.curvature_window;
-        let prior = match self.frozen_kappa {
-            Some(k) => (0.5 * k, 0.5 * p.far_open_sigma),
-            // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
-            // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this
-            // gate, with a 20 m long fit).
-            None if long => fit_row(&self.points, start(kept_from), here, loose)
-                .filter(|f| p.bend(f.curvature()) >= LONG_BEND)
-                .map_or(loose, |f| (f.c, 0.5 * p.curvature_sigma)),
-            None => loose,
+        // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
+        // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this gate,
+        // with a 20 m long fit).
+        self.long_fit = (self.frozen_kappa.is_none() && long)
+            .then(|| fit_row(&self.points, start(kept_from), here, loose))
+            .flatten()
+            .filter(|f| p.bend(f.curvature()) >= LONG_BEND);
+        let prior = match (self.frozen_kappa, self.long_fit) {
+            (Some(k), _) => (0.5 * k, 0.5 * p.far_open_sigma),
+            (None, Some(f)) => (f.c, 0.5 * p.curvature_sigma),
+            (None, None) => loose,
         };
         let recent = self.points.partition_point(|q| q.seen_at < from);
         if let Some(f) = fit_row(&self.points[recent..], start(from), here, prior) {
@@ -1505,7 +1525,12 @@ impl Controller {
             .back()
             .is_none_or(|&(d, _, _)| now.distance - d >= PATH_STEP)
         {
-            self.path.push_back((now.distance, now.yaw, self.fit));
+            let remembered = if p.far_open_long > 0.5 {
+                self.long_fit.or(self.fit)
+            } else {
+                self.fit
+            };
+            self.path.push_back((now.distance, now.yaw, remembered));
             while self
                 .path
                 .front()
@@ -2454,6 +2479,57 @@ mod tests {
         );
         assert!(kept < 0.5 * refined, "{kept} m kept vs {refined} m refined");
         assert!(kept < 0.015, "kept {kept} m");
+    }
+
+    /// Drives 16.1 m of a 50 m arc (1/50 m) whose far end opens 16 m in. From 12 m to the cue
+    /// every frame sees the row ahead of the robot bend half as much (the last crowns of a
+    /// bent row's end, straightening its frames' lines). The curvature the cue holds.
+    fn straightening_before_the_cue(p: ControlParams) -> f32 {
+        let r = 50.0f32;
+        let row = arc(r);
+        let slope = move |x: f32| x / (r * r - x * x).max(1e-6).sqrt();
+        let mut c = Controller::new(p, 1.0).unwrap();
+        let mut o = Odometry::default();
+        for k in 0..1610 {
+            let open = o.distance > 16.0;
+            if k % 10 == 0 {
+                c.observe_far_width(Some(if open { 4.0 } else { 1.2 }));
+                let g = if o.distance > 12.0 {
+                    let (x0, y0, s0) = (o.x, row(o.x), slope(o.x));
+                    let half = move |x: f32| y0 + s0 * (x - x0) + 0.25 / r * (x - x0).powi(2);
+                    seen(o, &half, [0.0; 2])
+                } else {
+                    seen(o, &row, [0.0; 2])
+                };
+                c.observe(Measurement::Line(g), o, o);
+            }
+            let cmd = c.command(o);
+            advance(&mut o, cmd.speed, cmd.yaw_rate, 0.01);
+        }
+        c.frozen_curvature().expect("the cue fired")
+    }
+
+    /// At the cue on a bend the curvature held is the long fit's, whose 12 m of points saw the
+    /// straightened frames for 2 m of 12; the short window saw them for 2 m of 4, and its
+    /// curvature prior (the long fit's) did not hold it. Measured: 0.0175 against 0.0167 1/m.
+    /// The far points of the straightened frames lever both fits, so the gain is a quarter of
+    /// the error, not most of it.
+    #[test]
+    fn the_long_fit_is_held_at_the_cue() {
+        let with = |far_open_long: f32| ControlParams {
+            far_open_long,
+            ..ControlParams::default()
+        };
+        let short = straightening_before_the_cue(with(0.0));
+        let long = straightening_before_the_cue(with(1.0));
+        assert!(
+            short < 0.9 / 50.0,
+            "the straightened frames should matter: {short} 1/m"
+        );
+        assert!(
+            (long - 0.02).abs() < 0.85 * (short - 0.02).abs(),
+            "held {long} 1/m long vs {short} short on a 0.02 1/m row"
+        );
     }
 
     /// The estimate bends 1/50 m all along, but only one robot drives the bend: the other's
