@@ -120,11 +120,13 @@ impl ChordBias {
         out
     }
 
-    /// The table with the far vertex's bias multiplied by `scale`. The model images the edges
-    /// on the ground; the detector sees the crowns' silhouettes, and on the curved preset its far
-    /// vertex sat 1.5 times as far inside the bend as modelled (mean over ten seeds at 1 m/s,
-    /// −7.6 against −5.1 m·m per unit curvature at 6.5 m; `examples/chord_check.rs`), while
-    /// the near vertices' residuals stay within a few millimetres of the model.
+    /// The table with the far vertex's bias multiplied by `scale`. On the curved preset the
+    /// detector's far vertex sat 1.5 times as far inside the bend as modelled (mean over ten
+    /// seeds at 1 m/s, −7.6 against −5.1 m·m per unit curvature at 6.5 m;
+    /// `examples/chord_check.rs`), while the near vertices stayed within a few millimetres of
+    /// the model. Likely why: the detector moves its far vertex only by the smaller of the two
+    /// sides' quadratic shifts, only where they agree in sign and by at most
+    /// `far_max_shift`, and ragged crown edges often disagree, leaving the straight chord.
     pub fn with_far_scale(mut self, scale: f32) -> ChordBias {
         for ((table, &len), &far) in self.table.iter_mut().zip(&self.len).zip(&self.far) {
             if let (true, Some(last)) = (far, len.checked_sub(1).and_then(|i| table.get_mut(i))) {

@@ -357,6 +357,7 @@ pub fn run(
         )
         .with_far_scale(cfg.control.chord_far_scale),
     );
+    controller.set_camera_ahead(cfg.robot.camera_mount.x);
     let mut ws = Box::new(Workspace::new());
     let mut ga_rng = SplitMix64::new(mix64(scenario.seed ^ 0x6A_0001));
     let events = Events::default();

@@ -397,6 +397,11 @@ pub struct ControlParams {
     /// curved seed 6 at 1 m/s rose 9.5 → 12.4 cm (a gap 23–25 m in, whose confident frames
     /// came 25–48 px off, takes both estimates 8 cm off before the cue).
     pub far_open_long: f32,
+    /// Prior spread (rad) of a yaw offset of the camera on its mount that the row fit estimates
+    /// along with the row (0 = none is estimated). A camera knocked δ sideways turns every
+    /// frame's points by δ about the camera, so a world point's lateral position drifts with
+    /// its range as the robot drives up to it; the fit takes that up as a term `e · range`.
+    pub camera_yaw_sigma: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
@@ -488,6 +493,7 @@ impl Default for ControlParams {
             far_open_release: 0.5,
             far_open_blind: 5.0,
             far_open_long: 1.0,
+            camera_yaw_sigma: 0.0,
             start_ramp: 0.0,
             start_sigma: 0.02,
             start_sigma_heading: 0.8f32.to_radians(),
@@ -500,7 +506,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 54] = [
+    pub const NAMES: [&'static str; 55] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -549,6 +555,7 @@ impl ControlParams {
         "far_open_release",
         "far_open_blind",
         "far_open_long",
+        "camera_yaw_sigma",
         "start_ramp",
         "start_sigma",
         "start_sigma_heading",
@@ -607,6 +614,7 @@ impl ControlParams {
             "far_open_release" => &mut self.far_open_release,
             "far_open_blind" => &mut self.far_open_blind,
             "far_open_long" => &mut self.far_open_long,
+            "camera_yaw_sigma" => &mut self.camera_yaw_sigma,
             "start_ramp" => &mut self.start_ramp,
             "start_sigma" => &mut self.start_sigma,
             "start_sigma_heading" => &mut self.start_sigma_heading,
@@ -761,6 +769,7 @@ impl ControlParams {
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.far_open_long", self.far_open_long, 0.0, 1.0)?;
+        check_range("control.camera_yaw_sigma", self.camera_yaw_sigma, 0.0, 0.5)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
         check_range(
@@ -911,6 +920,8 @@ struct OdoPoint {
     y: f32,
     w: f32,
     seen_at: f32,
+    /// Distance ahead of the camera at capture (m), for `camera_yaw_sigma`.
+    range: f32,
 }
 
 /// A prior that the row runs through a pose and along its heading, with weights 1/σ² on the
@@ -995,6 +1006,85 @@ fn fit_row(
     })
 }
 
+/// [`fit_row`] with a fourth unknown: the camera's yaw offset e (rad), seen as each point's
+/// lateral error e · its range at capture, with a prior N(0, `yaw_sigma`). Returns the row and e.
+fn fit_row_yaw(
+    points: &[OdoPoint],
+    pose: Option<&PosePrior>,
+    at: Frame2,
+    (c_mean, c_sigma): (f32, f32),
+    yaw_sigma: f32,
+) -> Option<(RowFit, f32)> {
+    let mut m = [[0.0f64; 4]; 4];
+    let mut v = [0.0f64; 4];
+    let mut observe = |basis: [f64; 4], target: f64, w: f32| {
+        let w = f64::from(w);
+        for (i, bi) in basis.iter().enumerate() {
+            for (j, bj) in basis.iter().enumerate() {
+                m[i][j] += w * bi * bj;
+            }
+            v[i] += w * bi * target;
+        }
+    };
+    let mut xs = (f32::MAX, f32::MIN);
+    for p in points {
+        let (x, y) = at.local((p.x, p.y));
+        xs = (xs.0.min(x), xs.1.max(x));
+        let x64 = f64::from(x);
+        observe([1.0, x64, x64 * x64, f64::from(p.range)], f64::from(y), p.w);
+    }
+    if xs.1 - xs.0 < 0.3 {
+        return None;
+    }
+    if let Some(q) = pose {
+        let (x, y) = at.local((q.at.x, q.at.y));
+        let x = f64::from(x);
+        let slope = f64::from(wrap(q.at.yaw - at.yaw).tan());
+        observe([1.0, x, x * x, 0.0], f64::from(y), q.w_offset);
+        observe([0.0, 1.0, 2.0 * x, 0.0], slope, q.w_heading);
+    }
+    let prior = 1.0 / f64::from(c_sigma * c_sigma);
+    m[2][2] += prior;
+    v[2] += prior * f64::from(c_mean);
+    m[3][3] += 1.0 / f64::from(yaw_sigma * yaw_sigma);
+    let [a, b, c, e] = solve4(m, v)?;
+    Some((
+        RowFit {
+            at,
+            a: a as f32,
+            b: b as f32,
+            c: c as f32,
+        },
+        e as f32,
+    ))
+}
+
+/// Solves a 4×4 system by Gaussian elimination with partial pivoting; None when singular.
+fn solve4(mut m: [[f64; 4]; 4], mut v: [f64; 4]) -> Option<[f64; 4]> {
+    for k in 0..4 {
+        let p = (k..4).max_by(|&i, &j| m[i][k].abs().total_cmp(&m[j][k].abs()))?;
+        if !m[p][k].is_finite() || m[p][k].abs() < 1e-12 {
+            return None;
+        }
+        m.swap(k, p);
+        v.swap(k, p);
+        let (pivot, pv) = (m[k], v[k]);
+        for (row, vi) in m.iter_mut().zip(v.iter_mut()).skip(k + 1) {
+            let f = row[k] / pivot[k];
+            for (x, p) in row.iter_mut().zip(&pivot).skip(k) {
+                *x -= f * p;
+            }
+            *vi -= f * pv;
+        }
+    }
+    let mut out = [0.0f64; 4];
+    for k in (0..4).rev() {
+        let tail: f64 = (k + 1..4).map(|j| m[k][j] * out[j]).sum();
+        out[k] = (v[k] - tail) / m[k][k];
+    }
+    out.iter().all(|x| x.is_finite()).then_some(out)
+}
+
 /// Solves a 3×3 symmetric system by Cramer's rule; None when singular.
 fn solve3(m: [[f64; 3]; 3], v: [f64; 3]) -> Option<[f64; 3]> {
     let det = |m: &[[f64; 3]; 3]| {
@@ -1063,6 +1153,10 @@ pub struct Controller {
     started: Option<f32>,
     /// The latest frame's long curvature fit, where it bends (`far_open_long`).
     long_fit: Option<RowFit>,
+    /// The camera's distance ahead of the body origin (m), for points' ranges.
+    camera_ahead: f32,
+    /// The camera's yaw offset the last fit estimated (rad, `camera_yaw_sigma`).
+    camera_yaw: Option<f32>,
 }
 
 impl Controller {
@@ -1087,6 +1181,8 @@ impl Controller {
             path: VecDeque::new(),
             frozen_kappa: None,
             long_fit: None,
+            camera_ahead: 0.0,
+            camera_yaw: None,
             narrow_since: None,
             blind_until: None,
             chord: ChordBias::default(),
@@ -1099,6 +1195,18 @@ impl Controller {
     /// ([`ChordBias::of`]); without one, points are used as measured.
     pub fn set_chord_bias(&mut self, chord: ChordBias) {
         self.chord = chord;
+    }
+
+    /// Tells the controller where the camera sits (m ahead of the body origin), for the points'
+    /// ranges (`ControlParams::camera_yaw_sigma`).
+    pub fn set_camera_ahead(&mut self, ahead: f32) {
+        self.camera_ahead = ahead;
+    }
+
+    /// The camera's yaw offset on its mount the row fit estimates (rad, + = turned left), with
+    /// `ControlParams::camera_yaw_sigma` set.
+    pub fn camera_yaw(&self) -> Option<f32> {
+        self.camera_yaw
     }
 
     /// The gate state.
@@ -1399,6 +1507,7 @@ impl Controller {
                     y: oy,
                     w: 1.0 / (sigma * sigma),
                     seen_at: at.distance,
+                    range: x - self.camera_ahead,
                 },
                 sigma,
             ));
@@ -1477,8 +1586,16 @@ impl Controller {
         // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
         // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this gate,
         // with a 20 m long fit).
+        let yaw = p.camera_yaw_sigma;
+        let fit = |pts: &[OdoPoint], pose: Option<&PosePrior>, prior: (f32, f32)| {
+            if yaw > 0.0 {
+                fit_row_yaw(pts, pose, here, prior, yaw)
+            } else {
+                fit_row(pts, pose, here, prior).map(|f| (f, 0.0))
+            }
+        };
         self.long_fit = (self.frozen_kappa.is_none() && long)
-            .then(|| fit_row(&self.points, start(kept_from), here, loose))
+            .then(|| fit(&self.points, start(kept_from), loose).map(|f| f.0))
             .flatten()
             .filter(|f| p.bend(f.curvature()) >= LONG_BEND);
         let prior = match (self.frozen_kappa, self.long_fit) {
@@ -1487,8 +1604,9 @@ impl Controller {
             (None, None) => loose,
         };
         let recent = self.points.partition_point(|q| q.seen_at < from);
-        if let Some(f) = fit_row(&self.points[recent..], start(from), here, prior) {
+        if let Some((f, e)) = fit(&self.points[recent..], start(from), prior) {
             self.fit = Some(f);
+            self.camera_yaw = (yaw > 0.0).then_some(-e);
         }
         if self.fit.is_some() {
             self.started.get_or_insert(now.distance);
@@ -2356,6 +2474,7 @@ mod tests {
                     y: oy,
                     w: 100.0,
                     seen_at: 0.0,
+                    range: x,
                 }
             })
             .collect();
@@ -2368,6 +2487,34 @@ mod tests {
         assert!((held.c - 0.02).abs() < 1e-4, "{held:?}");
         let same_x: Vec<OdoPoint> = pts.iter().map(|p| OdoPoint { x: 3.0, ..*p }).collect();
         assert!(fit_row(&same_x, None, Frame2::of(Odometry::default()), (0.0, 1.0)).is_none());
+    }
+
+    /// The 4×4 solver against the systems it was built from: seeded symmetric positive-definite
+    /// matrices (AᵀA + I) and known solutions; a singular one gives None.
+    #[test]
+    fn solve4_recovers_known_solutions() {
+        let mut rng = Lcg(7);
+        for _ in 0..200 {
+            let a: [[f64; 4]; 4] =
+                std::array::from_fn(|_| std::array::from_fn(|_| f64::from(rng.next())));
+            let m: [[f64; 4]; 4] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    (0..4).map(|k| a[k][i] * a[k][j]).sum::<f64>() + f64::from(u8::from(i == j))
+                })
+            });
+            let x: [f64; 4] = std::array::from_fn(|_| 10.0 * f64::from(rng.next()));
+            let v: [f64; 4] = std::array::from_fn(|i| (0..4).map(|j| m[i][j] * x[j]).sum());
+            let got = solve4(m, v).expect("positive definite");
+            for (g, want) in got.iter().zip(&x) {
+                assert!(
+                    (g - want).abs() < 1e-9 * (1.0 + want.abs()),
+                    "{got:?} vs {x:?}"
+                );
+            }
+        }
+        let mut singular = [[1.0f64; 4]; 4];
+        singular[0][0] = 2.0;
+        assert_eq!(solve4(singular, [1.0; 4]), None);
     }
 
     #[test]
@@ -2529,6 +2676,78 @@ mod tests {
         assert!(
             (long - 0.02).abs() < 0.85 * (short - 0.02).abs(),
             "held {long} 1/m long vs {short} short on a 0.02 1/m row"
+        );
+    }
+
+    /// Drives 20 m of a straight row seen by a camera 0.42 m ahead and knocked `knock` (rad) to
+    /// the left on its mount, which the controller does not know: every frame's points are
+    /// turned by −knock about the camera. The mean |offset| over the last 10 m and the camera
+    /// yaw the fit estimated.
+    fn knocked(p: ControlParams, knock: f32) -> (f32, Option<f32>) {
+        let ahead = 0.42;
+        let mut c = Controller::new(p, 1.0).unwrap();
+        c.set_camera_ahead(ahead);
+        let mut o = Odometry::default();
+        let (mut sum, mut n) = (0.0f32, 0u32);
+        let (s, k) = (-knock).sin_cos();
+        for step in 0..2000 {
+            if step % 10 == 0 {
+                let mut g = seen(o, &|_| 0.0, [0.0; 2]);
+                for pt in g.pts.iter_mut().take(g.points) {
+                    let (dx, dy) = (pt.0 - ahead, pt.1);
+                    *pt = (ahead + k * dx - s * dy, s * dx + k * dy);
+                }
+                let slope = (g.pts[1].1 - g.pts[0].1) / (g.pts[1].0 - g.pts[0].0);
+                (g.slope, g.y0) = (slope, g.pts[0].1 - slope * g.pts[0].0);
+                c.observe(Measurement::Line(g), o, o);
+            }
+            let cmd = c.command(o);
+            advance(&mut o, cmd.speed, cmd.yaw_rate, 0.01);
+            if o.distance > 10.0 {
+                (sum, n) = (sum + o.y.abs(), n + 1);
+            }
+        }
+        (sum / n.max(1) as f32, c.camera_yaw())
+    }
+
+    /// A knocked camera turns the frames and the robot follows them off the row; a fit that
+    /// estimates the camera's yaw along with the row finds the knock and keeps the robot on.
+    #[test]
+    fn a_knocked_camera_is_found_while_driving() {
+        let knock = 4f32.to_radians();
+        let (off, none) = knocked(ControlParams::default(), knock);
+        assert_eq!(none, None, "no yaw is estimated by default");
+        let (on, yaw) = knocked(
+            ControlParams {
+                camera_yaw_sigma: 0.1,
+                ..ControlParams::default()
+            },
+            knock,
+        );
+        let yaw = yaw.expect("an estimate");
+        assert!(off > 0.05, "the knock should matter: {off} m");
+        assert!(
+            on < 0.25 * off,
+            "{on} m with the yaw estimated vs {off} m without"
+        );
+        assert!(
+            (yaw - knock).abs() < 0.2 * knock,
+            "estimated {}° for a {}° knock",
+            yaw.to_degrees(),
+            knock.to_degrees()
+        );
+        // On a camera that sits true the estimate stays near zero and the robot on the row.
+        let (true_on, yaw) = knocked(
+            ControlParams {
+                camera_yaw_sigma: 0.1,
+                ..ControlParams::default()
+            },
+            0.0,
+        );
+        assert!(true_on < 0.005, "{true_on} m");
+        assert!(
+            yaw.is_some_and(|y| y.abs() < 0.2f32.to_radians()),
+            "{yaw:?}"
         );
     }
 
