@@ -957,66 +957,20 @@ impl PosePrior {
 
 /// Weighted least squares for y = a + b·x + c·x² with a prior (mean, spread) on c and, if
 /// given, a pose prior, in the frame `at`. None without two distinct abscissae among the points.
+/// With `yaw_sigma` a fourth unknown: the camera's yaw offset e (rad), seen as each point's
+/// lateral error e · its range at capture, with a prior N(0, `yaw_sigma`). Returns the row and
+/// e (0 without `yaw_sigma`, where the 3×3 system is solved as it was before e).
 fn fit_row(
     points: &[OdoPoint],
     pose: Option<&PosePrior>,
     at: Frame2,
     (c_mean, c_sigma): (f32, f32),
-) -> Option<RowFit> {
-    // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
-    let mut m = [[0.0f64; 3]; 3];
-    let mut v = [0.0f64; 3];
-    // One weighted observation `basis · (a, b, c) = target`.
-    let mut observe = |basis: [f64; 3], target: f64, w: f32| {
-        let w = f64::from(w);
-        for (i, bi) in basis.iter().enumerate() {
-            for (j, bj) in basis.iter().enumerate() {
-                m[i][j] += w * bi * bj;
-            }
-            v[i] += w * bi * target;
-        }
-    };
-    let mut xs = (f32::MAX, f32::MIN);
-    for p in points {
-        let (x, y) = at.local((p.x, p.y));
-        xs = (xs.0.min(x), xs.1.max(x));
-        let x64 = f64::from(x);
-        observe([1.0, x64, x64 * x64], f64::from(y), p.w);
-    }
-    if xs.1 - xs.0 < 0.3 {
-        return None;
-    }
-    if let Some(q) = pose {
-        // The curve's height and slope at the pose are linear in (a, b, c).
-        let (x, y) = at.local((q.at.x, q.at.y));
-        let x = f64::from(x);
-        let slope = f64::from(wrap(q.at.yaw - at.yaw).tan());
-        observe([1.0, x, x * x], f64::from(y), q.w_offset);
-        observe([0.0, 1.0, 2.0 * x], slope, q.w_heading);
-    }
-    let prior = 1.0 / f64::from(c_sigma * c_sigma);
-    m[2][2] += prior;
-    v[2] += prior * f64::from(c_mean);
-    let [a, b, c] = solve3(m, v)?;
-    Some(RowFit {
-        at,
-        a: a as f32,
-        b: b as f32,
-        c: c as f32,
-    })
-}
-
-/// [`fit_row`] with a fourth unknown: the camera's yaw offset e (rad), seen as each point's
-/// lateral error e · its range at capture, with a prior N(0, `yaw_sigma`). Returns the row and e.
-fn fit_row_yaw(
-    points: &[OdoPoint],
-    pose: Option<&PosePrior>,
-    at: Frame2,
-    (c_mean, c_sigma): (f32, f32),
-    yaw_sigma: f32,
+    yaw_sigma: Option<f32>,
 ) -> Option<(RowFit, f32)> {
+    // Normal equations in f64: the sums of x⁴ over tens of points at up to 8 m are large.
     let mut m = [[0.0f64; 4]; 4];
     let mut v = [0.0f64; 4];
+    // One weighted observation `basis · (a, b, c, e) = target`.
     let mut observe = |basis: [f64; 4], target: f64, w: f32| {
         let w = f64::from(w);
         for (i, bi) in basis.iter().enumerate() {
@@ -1037,6 +991,7 @@ fn fit_row_yaw(
         return None;
     }
     if let Some(q) = pose {
+        // The curve's height and slope at the pose are linear in (a, b, c).
         let (x, y) = at.local((q.at.x, q.at.y));
         let x = f64::from(x);
         let slope = f64::from(wrap(q.at.yaw - at.yaw).tan());
@@ -1046,8 +1001,17 @@ fn fit_row_yaw(
     let prior = 1.0 / f64::from(c_sigma * c_sigma);
     m[2][2] += prior;
     v[2] += prior * f64::from(c_mean);
-    m[3][3] += 1.0 / f64::from(yaw_sigma * yaw_sigma);
-    let [a, b, c, e] = solve4(m, v)?;
+    let [a, b, c, e] = match yaw_sigma {
+        Some(s) => {
+            m[3][3] += 1.0 / f64::from(s * s);
+            solve4(m, v)?
+        }
+        None => {
+            let top = |r: [f64; 4]| [r[0], r[1], r[2]];
+            let [a, b, c] = solve3([top(m[0]), top(m[1]), top(m[2])], top(v))?;
+            [a, b, c, 0.0]
+        }
+    };
     Some((
         RowFit {
             at,
@@ -1588,11 +1552,7 @@ impl Controller {
         // with a 20 m long fit).
         let yaw = p.camera_yaw_sigma;
         let fit = |pts: &[OdoPoint], pose: Option<&PosePrior>, prior: (f32, f32)| {
-            if yaw > 0.0 {
-                fit_row_yaw(pts, pose, here, prior, yaw)
-            } else {
-                fit_row(pts, pose, here, prior).map(|f| (f, 0.0))
-            }
+            fit_row(pts, pose, here, prior, (yaw > 0.0).then_some(yaw))
         };
         self.long_fit = (self.frozen_kappa.is_none() && long)
             .then(|| fit(&self.points, start(kept_from), loose).map(|f| f.0))
@@ -2478,15 +2438,24 @@ mod tests {
                 }
             })
             .collect();
-        let f = fit_row(&pts, None, at, (0.0, 1.0)).unwrap();
+        let (f, _) = fit_row(&pts, None, at, (0.0, 1.0), None).unwrap();
         assert!((f.a - 0.1).abs() < 1e-3, "{f:?}");
         assert!((f.b + 0.05).abs() < 1e-3, "{f:?}");
         assert!((f.c - 0.01).abs() < 1e-3, "{f:?}");
         // A tight prior wins over the points, and pulls c towards its mean, not towards 0.
-        let held = fit_row(&pts, None, at, (0.02, 1e-5)).unwrap();
+        let (held, _) = fit_row(&pts, None, at, (0.02, 1e-5), None).unwrap();
         assert!((held.c - 0.02).abs() < 1e-4, "{held:?}");
         let same_x: Vec<OdoPoint> = pts.iter().map(|p| OdoPoint { x: 3.0, ..*p }).collect();
-        assert!(fit_row(&same_x, None, Frame2::of(Odometry::default()), (0.0, 1.0)).is_none());
+        assert!(
+            fit_row(
+                &same_x,
+                None,
+                Frame2::of(Odometry::default()),
+                (0.0, 1.0),
+                None
+            )
+            .is_none()
+        );
     }
 
     /// The 4×4 solver against the systems it was built from: seeded symmetric positive-definite
