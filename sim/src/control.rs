@@ -401,6 +401,9 @@ pub struct ControlParams {
     /// along with the row (0 = none is estimated). A camera knocked δ sideways turns every
     /// frame's points by δ about the camera, so a world point's lateral position drifts with
     /// its range as the robot drives up to it; the fit takes that up as a term `e · range`.
+    /// At 0.1 (session 29) fault-knock went 9.13 → 4.47 cm mean over ten seeds, but the plain
+    /// presets at 1 m/s lost 0.4–1.2 cm of mean (straight 1.47 → 1.95, 4.8 → 8.8 cm max): the
+    /// window's frames let e follow the crowns' own range-dependent errors. Off by default.
     pub camera_yaw_sigma: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
