@@ -9,11 +9,12 @@
 //! `cargo run --release -p goji-sim --example chord_check -- PRESET SEED SPEED LENGTH [FROM TO]`
 //! (frames with the robot between FROM and TO metres along the row, default 4 and LENGTH − 5).
 
-use goji_sim::camera::{Camera, CameraPose, Vec3};
+use goji_sim::camera::{Camera, Vec3};
 use goji_sim::chord::{ChordBias, Side};
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopObserver};
 use goji_sim::garden::{Garden, RowCurve};
 use goji_sim::render::Frame;
+use goji_sim::robot::camera_pose;
 use goji_sim::scenario::{Scenario, ScenarioOptions};
 
 #[derive(Default)]
@@ -124,14 +125,15 @@ fn main() {
         ..Check::default()
     };
     closed_loop::run(&sc, &closed_loop::default_weights(), &cfg, &mut c).expect("run");
+    // The camera in the robot's level frame, as `closed_loop::run` models the bias with.
     let level = Camera::new(
         cfg.robot.intrinsics,
-        CameraPose {
-            position: Vec3::new(cfg.robot.camera_mount.x, 0.0, cfg.robot.camera_mount.z),
-            yaw: 0.0,
-            pitch: cfg.robot.camera_pitch,
-            roll: 0.0,
-        },
+        camera_pose(
+            Vec3::ZERO,
+            rapier3d::math::Rotation::IDENTITY,
+            cfg.robot.camera_mount,
+            cfg.robot.camera_pitch,
+        ),
     )
     .expect("camera");
     let model = ChordBias::of(
