@@ -449,7 +449,9 @@ pub fn run(
             render_s += (t1 - t0).as_secs_f64();
             detect_s += (t2 - t1).as_secs_f64();
 
-            let level = robot.camera_in_level_frame(pose.pitch, pose.roll)?;
+            let mut level = robot.camera_in_level_frame(pose.pitch, pose.roll)?;
+            // Cast through the camera's yaw on its mount as the controller has learnt it.
+            level.pose.yaw += controller.mount_yaw();
             let gl = det
                 .is_confident()
                 .then(|| {
@@ -688,6 +690,7 @@ pub fn run(
         render_s: render_s as f32,
         detect_s: detect_s as f32,
         real_time_factor: sim_s / wall_s.max(1e-6),
+        mount_yaw_deg: controller.mount_yaw().to_degrees(),
     })
 }
 

@@ -397,14 +397,17 @@ pub struct ControlParams {
     /// curved seed 6 at 1 m/s rose 9.5 → 12.4 cm (a gap 23–25 m in, whose confident frames
     /// came 25–48 px off, takes both estimates 8 cm off before the cue).
     pub far_open_long: f32,
-    /// Prior spread (rad) of a yaw offset of the camera on its mount that the row fit estimates
-    /// along with the row (0 = none is estimated). A camera knocked δ sideways turns every
-    /// frame's points by δ about the camera, so a world point's lateral position drifts with
-    /// its range as the robot drives up to it; the fit takes that up as a term `e · range`.
-    /// At 0.1 (session 29) fault-knock went 9.13 → 4.47 cm mean over ten seeds, but the plain
-    /// presets at 1 m/s lost 0.4–1.2 cm of mean (straight 1.47 → 1.95, 4.8 → 8.8 cm max): the
-    /// window's frames let e follow the crowns' own range-dependent errors. Off by default.
-    pub camera_yaw_sigma: f32,
+    /// How far (rad) the camera's learnt yaw on its mount must stray from zero before frames
+    /// are cast through it (0 = never learnt). A camera knocked δ sideways turns every frame's
+    /// points by δ about the camera, so a world point's lateral position drifts with its range
+    /// as the robot drives up to it: each window's fit estimates that as a fourth unknown, and
+    /// a running mean over `mount_span` of driving learns the mount. One window's estimate
+    /// follows the crowns' own range-dependent errors (per 5 m on plain rows within ±1.3°,
+    /// session 30), and used directly it cost the plain presets 0.4–1.2 cm of mean at 1 m/s
+    /// (session 29); the trigger keeps a sound mount untouched.
+    pub mount_yaw_trigger: f32,
+    /// Driving (m) the running mean of the mount's yaw spans (`mount_yaw_trigger`).
+    pub mount_span: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
@@ -444,6 +447,20 @@ const LONG_BEND: f32 = 0.75;
 /// Share of `ControlParams::curvature_window` the kept points must span for the long fit to
 /// count.
 const LONG_SPAN: f32 = 0.75;
+
+/// Prior spread (rad) of the window fit's camera yaw that the mount's yaw is learnt from
+/// (`ControlParams::mount_yaw_trigger`): loose, a knock is a few degrees.
+const MOUNT_FIT_SIGMA: f32 = 0.1;
+
+/// Driving (m) from the first estimate of the mount's yaw before it may be applied: the first
+/// windows hold a metre of frames that see the same few crowns.
+const MOUNT_SETTLE: f32 = 1.0;
+
+/// Driving (m) of the mount's running mean from which its trigger is the trigger itself; over
+/// less, it is raised by √(MOUNT_TRUST / driven). On 50 plain rows at 1 m/s (ten seeds each of
+/// straight, evening, bumpy, gaps and curved) a 2.5° trigger so raised was never reached, and
+/// a 4° knock reached it 1.0–5.4 m in on nine seeds of ten (session 30).
+const MOUNT_TRUST: f32 = 4.0;
 
 impl Default for ControlParams {
     fn default() -> Self {
@@ -496,7 +513,8 @@ impl Default for ControlParams {
             far_open_release: 0.5,
             far_open_blind: 5.0,
             far_open_long: 1.0,
-            camera_yaw_sigma: 0.0,
+            mount_yaw_trigger: 0.0436,
+            mount_span: 8.0,
             start_ramp: 0.0,
             start_sigma: 0.02,
             start_sigma_heading: 0.8f32.to_radians(),
@@ -509,7 +527,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 55] = [
+    pub const NAMES: [&'static str; 56] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -558,7 +576,8 @@ impl ControlParams {
         "far_open_release",
         "far_open_blind",
         "far_open_long",
-        "camera_yaw_sigma",
+        "mount_yaw_trigger",
+        "mount_span",
         "start_ramp",
         "start_sigma",
         "start_sigma_heading",
@@ -617,7 +636,8 @@ impl ControlParams {
             "far_open_release" => &mut self.far_open_release,
             "far_open_blind" => &mut self.far_open_blind,
             "far_open_long" => &mut self.far_open_long,
-            "camera_yaw_sigma" => &mut self.camera_yaw_sigma,
+            "mount_yaw_trigger" => &mut self.mount_yaw_trigger,
+            "mount_span" => &mut self.mount_span,
             "start_ramp" => &mut self.start_ramp,
             "start_sigma" => &mut self.start_sigma,
             "start_sigma_heading" => &mut self.start_sigma_heading,
@@ -772,7 +792,13 @@ impl ControlParams {
         check_range("control.far_open_release", self.far_open_release, 0.0, 10.0)?;
         check_range("control.far_open_blind", self.far_open_blind, 0.0, 20.0)?;
         check_range("control.far_open_long", self.far_open_long, 0.0, 1.0)?;
-        check_range("control.camera_yaw_sigma", self.camera_yaw_sigma, 0.0, 0.5)?;
+        check_range(
+            "control.mount_yaw_trigger",
+            self.mount_yaw_trigger,
+            0.0,
+            0.5,
+        )?;
+        check_range("control.mount_span", self.mount_span, 0.5, 100.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
         check_range(
@@ -923,8 +949,11 @@ struct OdoPoint {
     y: f32,
     w: f32,
     seen_at: f32,
-    /// Distance ahead of the camera at capture (m), for `camera_yaw_sigma`.
-    range: f32,
+    /// The camera's odometry position at capture: a yaw of the camera on its mount turns the
+    /// point about it (`mount_yaw_trigger`).
+    cam: (f32, f32),
+    /// From a lone edge placed by the half width, not a centre line.
+    edge: bool,
 }
 
 /// A prior that the row runs through a pose and along its heading, with weights 1/σ² on the
@@ -960,9 +989,9 @@ impl PosePrior {
 
 /// Weighted least squares for y = a + b·x + c·x² with a prior (mean, spread) on c and, if
 /// given, a pose prior, in the frame `at`. None without two distinct abscissae among the points.
-/// With `yaw_sigma` a fourth unknown: the camera's yaw offset e (rad), seen as each point's
-/// lateral error e · its range at capture, with a prior N(0, `yaw_sigma`). Returns the row and
-/// e (0 without `yaw_sigma`, where the 3×3 system is solved as it was before e).
+/// With `yaw_sigma` a fourth unknown: a turn e (rad) of every point about the camera that saw
+/// it, a lateral error e · its distance ahead of the camera, with a prior N(0, `yaw_sigma`).
+/// Returns the row and e (0 without `yaw_sigma`, where the 3×3 system is solved alone).
 fn fit_row(
     points: &[OdoPoint],
     pose: Option<&PosePrior>,
@@ -988,7 +1017,8 @@ fn fit_row(
         let (x, y) = at.local((p.x, p.y));
         xs = (xs.0.min(x), xs.1.max(x));
         let x64 = f64::from(x);
-        observe([1.0, x64, x64 * x64, f64::from(p.range)], f64::from(y), p.w);
+        let ahead = f64::from(x - at.local(p.cam).0);
+        observe([1.0, x64, x64 * x64, ahead], f64::from(y), p.w);
     }
     if xs.1 - xs.0 < 0.3 {
         return None;
@@ -1120,10 +1150,63 @@ pub struct Controller {
     started: Option<f32>,
     /// The latest frame's long curvature fit, where it bends (`far_open_long`).
     long_fit: Option<RowFit>,
-    /// The camera's distance ahead of the body origin (m), for points' ranges.
+    /// The camera's distance ahead of the body origin (m), where points turn about.
     camera_ahead: f32,
-    /// The camera's yaw offset the last fit estimated (rad, `camera_yaw_sigma`).
-    camera_yaw: Option<f32>,
+    /// The camera's yaw on its mount, as learnt (`mount_yaw_trigger`).
+    mount_yaw: MountYaw,
+}
+
+/// The camera's yaw on its mount (rad, + = turned left), learnt as a running mean, over
+/// driving, of the window fits' estimates (`ControlParams::mount_yaw_trigger`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct MountYaw {
+    mean: f32,
+    /// Odometry distances of the first estimate and of the latest.
+    first: Option<f32>,
+    last: f32,
+    /// What frames are cast through: the mean while it is past the trigger, else 0.
+    applied: f32,
+}
+
+impl MountYaw {
+    /// Takes one estimate of the whole yaw at odometry distance `d`; returns the change to the
+    /// correction.
+    fn learn(&mut self, yaw: f32, d: f32, trigger: f32, span: f32) -> f32 {
+        match self.first {
+            None => {
+                self.first = Some(d);
+                self.mean = yaw;
+            }
+            Some(first) => {
+                let span = (d - first).min(span);
+                if span > 0.0 {
+                    self.mean += ((d - self.last) / span).min(1.0) * (yaw - self.mean);
+                }
+            }
+        }
+        self.last = d;
+        let learnt = self.first.map_or(0.0, |f| d - f);
+        // A short mean must stray further (the trigger × √(MOUNT_TRUST / driven) until then);
+        // half the trigger lets go again, so a mean near it does not flicker on and off.
+        let need = if self.applied != 0.0 {
+            0.5 * trigger
+        } else {
+            trigger * (MOUNT_TRUST / learnt.max(1e-3)).sqrt().max(1.0)
+        };
+        let settled = learnt >= MOUNT_SETTLE;
+        let before = self.applied;
+        self.applied = if settled && self.mean.abs() >= need {
+            self.mean
+        } else {
+            0.0
+        };
+        self.applied - before
+    }
+
+    /// The running mean, once there is one.
+    fn learnt(&self) -> Option<f32> {
+        self.first.map(|_| self.mean)
+    }
 }
 
 impl Controller {
@@ -1149,7 +1232,7 @@ impl Controller {
             frozen_kappa: None,
             long_fit: None,
             camera_ahead: 0.0,
-            camera_yaw: None,
+            mount_yaw: MountYaw::default(),
             narrow_since: None,
             blind_until: None,
             chord: ChordBias::default(),
@@ -1164,16 +1247,23 @@ impl Controller {
         self.chord = chord;
     }
 
-    /// Tells the controller where the camera sits (m ahead of the body origin), for the points'
-    /// ranges (`ControlParams::camera_yaw_sigma`).
+    /// Tells the controller where the camera sits (m ahead of the body origin), which a yaw on
+    /// its mount turns the points about (`ControlParams::mount_yaw_trigger`).
     pub fn set_camera_ahead(&mut self, ahead: f32) {
         self.camera_ahead = ahead;
     }
 
-    /// The camera's yaw offset on its mount the row fit estimates (rad, + = turned left), with
-    /// `ControlParams::camera_yaw_sigma` set.
-    pub fn camera_yaw(&self) -> Option<f32> {
-        self.camera_yaw
+    /// The yaw (rad, + = turned left) to add to the camera's nominal mount before a frame is
+    /// cast onto the ground: the learnt mount once it passed `ControlParams::mount_yaw_trigger`,
+    /// else 0. Measurements are expected cast through it.
+    pub fn mount_yaw(&self) -> f32 {
+        self.mount_yaw.applied
+    }
+
+    /// The running mean of the mount's yaw (rad) learnt so far, applied or not; None before the
+    /// first estimate (always with the trigger at 0).
+    pub fn mount_yaw_learnt(&self) -> Option<f32> {
+        self.mount_yaw.learnt()
     }
 
     /// The gate state.
@@ -1474,7 +1564,8 @@ impl Controller {
                     y: oy,
                     w: 1.0 / (sigma * sigma),
                     seen_at: at.distance,
-                    range: x - self.camera_ahead,
+                    cam: capture.lift((self.camera_ahead, 0.0)),
+                    edge: side != Side::Centre,
                 },
                 sigma,
             ));
@@ -1553,9 +1644,8 @@ impl Controller {
         // Only a bend: on a straight row zero is the better mean (gaps at 1 m/s, where the
         // weave shortens the window, went 0.99 → 1.20° worst heading RMS without this gate,
         // with a 20 m long fit).
-        let yaw = p.camera_yaw_sigma;
         let fit = |pts: &[OdoPoint], pose: Option<&PosePrior>, prior: (f32, f32)| {
-            fit_row(pts, pose, here, prior, (yaw > 0.0).then_some(yaw))
+            fit_row(pts, pose, here, prior, None)
         };
         self.long_fit = (self.frozen_kappa.is_none() && long)
             .then(|| fit(&self.points, start(kept_from), loose).map(|f| f.0))
@@ -1567,9 +1657,35 @@ impl Controller {
             (None, None) => loose,
         };
         let recent = self.points.partition_point(|q| q.seen_at < from);
-        if let Some((f, e)) = fit(&self.points[recent..], start(from), prior) {
+        if let Some((f, _)) = fit(&self.points[recent..], start(from), prior) {
             self.fit = Some(f);
-            self.camera_yaw = (yaw > 0.0).then_some(-e);
+        }
+        // Not past the far-open cue, whose frames see the row's end.
+        if p.mount_yaw_trigger > 0.0 && !frozen {
+            // Centre lines only: a lone edge is placed by the half width, so a camera pitched
+            // off its mount casts it out or in by a share of the half width that grows with
+            // range, which reads as a yaw (fault-knock seed 6, 4° left and 2° down: −2.4° learnt
+            // 2 m in, +4.0° without the edges).
+            let window: Vec<OdoPoint> = self.points[recent..]
+                .iter()
+                .filter(|q| !q.edge)
+                .copied()
+                .collect();
+            if let Some((_, e)) = fit_row(&window, start(from), here, prior, Some(MOUNT_FIT_SIGMA))
+            {
+                // The points are already turned by the correction; e is what is left of it.
+                let whole = self.mount_yaw.applied - e;
+                let turn =
+                    self.mount_yaw
+                        .learn(whole, now.distance, p.mount_yaw_trigger, p.mount_span);
+                if turn != 0.0 {
+                    let (s, c) = turn.sin_cos();
+                    for q in &mut self.points {
+                        let (dx, dy) = (q.x - q.cam.0, q.y - q.cam.1);
+                        (q.x, q.y) = (q.cam.0 + c * dx - s * dy, q.cam.1 + s * dx + c * dy);
+                    }
+                }
+            }
         }
         if self.fit.is_some() {
             self.started.get_or_insert(now.distance);
@@ -2437,7 +2553,8 @@ mod tests {
                     y: oy,
                     w: 100.0,
                     seen_at: 0.0,
-                    range: x,
+                    cam: (at.x, at.y),
+                    edge: false,
                 }
             })
             .collect();
@@ -2653,17 +2770,18 @@ mod tests {
 
     /// Drives 20 m of a straight row seen by a camera 0.42 m ahead and knocked `knock` (rad) to
     /// the left on its mount, which the controller does not know: every frame's points are
-    /// turned by −knock about the camera. The mean |offset| over the last 10 m and the camera
-    /// yaw the fit estimated.
+    /// turned by −knock about the camera, less the mount's yaw the controller has learnt (as
+    /// closed_loop casts frames through it). The mean |offset| over the last 10 m and the
+    /// mount's yaw learnt.
     fn knocked(p: ControlParams, knock: f32) -> (f32, Option<f32>) {
         let ahead = 0.42;
         let mut c = Controller::new(p, 1.0).unwrap();
         c.set_camera_ahead(ahead);
         let mut o = Odometry::default();
         let (mut sum, mut n) = (0.0f32, 0u32);
-        let (s, k) = (-knock).sin_cos();
         for step in 0..2000 {
             if step % 10 == 0 {
+                let (s, k) = (c.mount_yaw() - knock).sin_cos();
                 let mut g = seen(o, &|_| 0.0, [0.0; 2]);
                 for pt in g.pts.iter_mut().take(g.points) {
                     let (dx, dy) = (pt.0 - ahead, pt.1);
@@ -2679,23 +2797,24 @@ mod tests {
                 (sum, n) = (sum + o.y.abs(), n + 1);
             }
         }
-        (sum / n.max(1) as f32, c.camera_yaw())
+        (sum / n.max(1) as f32, c.mount_yaw_learnt())
     }
 
-    /// A knocked camera turns the frames and the robot follows them off the row; a fit that
-    /// estimates the camera's yaw along with the row finds the knock and keeps the robot on.
+    /// A knocked camera turns the frames and the robot follows them off the row; learning the
+    /// camera's yaw on its mount while driving finds the knock and keeps the robot on.
     #[test]
     fn a_knocked_camera_is_found_while_driving() {
         let knock = 4f32.to_radians();
-        let (off, none) = knocked(ControlParams::default(), knock);
-        assert_eq!(none, None, "no yaw is estimated by default");
-        let (on, yaw) = knocked(
+        let learn = ControlParams::default();
+        let (off, none) = knocked(
             ControlParams {
-                camera_yaw_sigma: 0.1,
-                ..ControlParams::default()
+                mount_yaw_trigger: 0.0,
+                ..learn.clone()
             },
             knock,
         );
+        assert_eq!(none, None, "nothing is learnt with the trigger at 0");
+        let (on, yaw) = knocked(learn.clone(), knock);
         let yaw = yaw.expect("an estimate");
         assert!(off > 0.05, "the knock should matter: {off} m");
         assert!(
@@ -2709,18 +2828,53 @@ mod tests {
             knock.to_degrees()
         );
         // On a camera that sits true the estimate stays near zero and the robot on the row.
-        let (true_on, yaw) = knocked(
-            ControlParams {
-                camera_yaw_sigma: 0.1,
-                ..ControlParams::default()
-            },
-            0.0,
-        );
+        let (true_on, yaw) = knocked(learn, 0.0);
         assert!(true_on < 0.005, "{true_on} m");
         assert!(
             yaw.is_some_and(|y| y.abs() < 0.2f32.to_radians()),
             "{yaw:?}"
         );
+    }
+
+    /// The mount's yaw is a running mean over driving, applied only past its trigger (raised
+    /// over the first metres) and let go below half of it.
+    #[test]
+    fn the_mount_is_learnt_past_its_trigger() {
+        let (trigger, span) = (0.035, 8.0);
+        // 1.4 × the trigger: not over the first 2 m (√2 × it there), then at once.
+        let mut early = MountYaw::default();
+        let mut d = 0.0;
+        while early.learn(1.4 * trigger, d, trigger, span) == 0.0 {
+            d += 0.1;
+        }
+        assert!((2.0..2.2).contains(&d), "applied from {d} m");
+        let mut m = MountYaw::default();
+        // A sound mount's small estimates are learnt, never applied.
+        for k in 0..100 {
+            assert_eq!(m.learn(0.02, k as f32 * 0.1, trigger, span), 0.0);
+        }
+        assert!((m.learnt().unwrap() - 0.02).abs() < 1e-6);
+        // A knock pulls the mean over the trigger within the span and is applied whole.
+        let mut turned = 0.0;
+        let mut d = 10.0;
+        while m.learnt().unwrap() < trigger {
+            turned += m.learn(0.06, d, trigger, span);
+            d += 0.1;
+            assert!(d < 18.0, "the knock should be found within the span");
+        }
+        assert_eq!(turned, m.learnt().unwrap());
+        // The mean falling below the trigger keeps it applied; below half of it lets go.
+        while m.learnt().unwrap() > 0.5 * trigger {
+            m.learn(0.0, d, trigger, span);
+            assert!(m.learnt().unwrap() <= 0.5 * trigger || m.applied != 0.0);
+            d += 0.1;
+        }
+        m.learn(0.0, d, trigger, span);
+        assert_eq!(m.applied, 0.0);
+        // Standing still (no driving) changes nothing.
+        let before = m;
+        m.learn(0.3, d, trigger, span);
+        assert_eq!(m.learnt(), before.learnt());
     }
 
     /// The estimate bends 1/50 m all along, but only one robot drives the bend: the other's

@@ -51,6 +51,9 @@ pub struct RunSummary {
     pub detect_s: f32,
     /// sim_s / wall_s.
     pub real_time_factor: f32,
+    /// The camera's yaw on its mount as the controller had learnt and applied it at the run's
+    /// end (degrees, + = turned left; 0 = the nominal mount, `mount_yaw_trigger`).
+    pub mount_yaw_deg: f32,
 }
 
 /// The end zone: a run is complete when the body origin gets this close to the row's end (m).

@@ -469,3 +469,48 @@ fn every_fault_class_finishes_or_stops_without_contact() {
         }
     }
 }
+
+/// The camera knocked 4° sideways and 2° down (fault-knock seed 3, the seed that touched
+/// plants before the mount was learnt): the controller learns the yaw within a degree while
+/// driving, and the robot keeps nearer the centre and touches fewer plants than with the
+/// learning off. Still one leaf at 6.7 m, the robot 2 cm off centre and turned 2° (session 30;
+/// open in issue 8).
+#[test]
+fn a_knocked_camera_is_learnt_in_the_loop() {
+    let w = closed_loop::default_weights();
+    let s = Scenario::preset("fault-knock", 3)
+        .unwrap()
+        .with_options(&ScenarioOptions {
+            length: Some(10.0),
+            speed: Some(1.0),
+            ..ScenarioOptions::default()
+        })
+        .unwrap();
+    let run = |trigger: f32| {
+        let mut cfg = LoopConfig::default();
+        cfg.render.threads = 1;
+        cfg.control.mount_yaw_trigger = trigger;
+        closed_loop::run(&s, &w, &cfg, &mut Frames::default()).unwrap()
+    };
+    let default_trigger = LoopConfig::default().control.mount_yaw_trigger;
+    let (learnt, blind) = std::thread::scope(|scope| {
+        let learnt = scope.spawn(|| run(default_trigger));
+        let blind = scope.spawn(|| run(0.0));
+        (learnt.join().unwrap(), blind.join().unwrap())
+    });
+    assert!(learnt.contacts < blind.contacts, "{learnt:?}\n{blind:?}");
+    assert!(learnt.completed, "{learnt:?}");
+    assert!(
+        (learnt.mount_yaw_deg - s.faults.knock_yaw_deg).abs() < 1.0,
+        "learnt {}° for a {}° knock",
+        learnt.mount_yaw_deg,
+        s.faults.knock_yaw_deg
+    );
+    assert_eq!(blind.mount_yaw_deg, 0.0);
+    assert!(
+        learnt.cross_track_mean_m < 0.6 * blind.cross_track_mean_m,
+        "{} m learnt vs {} m blind",
+        learnt.cross_track_mean_m,
+        blind.cross_track_mean_m
+    );
+}
