@@ -1664,8 +1664,8 @@ impl Controller {
         if p.mount_yaw_trigger > 0.0 && !frozen {
             // Centre lines only: a lone edge is placed by the half width, so a camera pitched
             // off its mount casts it out or in by a share of the half width that grows with
-            // range, which reads as a yaw (fault-knock seed 6, 4° left and 2° down: −2.4° learnt
-            // 2 m in, +4.0° without the edges).
+            // range, which reads as a yaw (fault-knock seed 6, knocked 4° left and 2° down, 2 m
+            // in: −2.5° with the edges, +1.4° without).
             let window: Vec<OdoPoint> = self.points[recent..]
                 .iter()
                 .filter(|q| !q.edge)
