@@ -798,7 +798,7 @@ impl ControlParams {
             0.0,
             0.5,
         )?;
-        check_range("control.mount_span", self.mount_span, 0.5, 100.0)?;
+        check_range("control.mount_span", self.mount_span, 0.1, 100.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
         check_range(
