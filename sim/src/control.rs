@@ -1679,10 +1679,9 @@ impl Controller {
                     self.mount_yaw
                         .learn(whole, now.distance, p.mount_yaw_trigger, p.mount_span);
                 if turn != 0.0 {
-                    let (s, c) = turn.sin_cos();
                     for q in &mut self.points {
-                        let (dx, dy) = (q.x - q.cam.0, q.y - q.cam.1);
-                        (q.x, q.y) = (q.cam.0 + c * dx - s * dy, q.cam.1 + s * dx + c * dy);
+                        let (x, y) = q.cam;
+                        (q.x, q.y) = Frame2 { x, y, yaw: turn }.lift((q.x - x, q.y - y));
                     }
                 }
             }
