@@ -148,7 +148,7 @@ impl LoopObserver for Diag {
                 s.heading_error.to_degrees(),
                 r.ground_line.map_or(
                     match r.measurement {
-                        goji_sim::control::Measurement::Edge { line, left } => format!(
+                        goji_sim::control::Measurement::Edge { line, left, .. } => format!(
                             "{} edge {:+.3} {:+.2}°",
                             if left { "left" } else { "right" },
                             line.offset(),

@@ -472,6 +472,8 @@ pub fn run(
             // A confident frame whose edges disagree (beside a gap) counts as its better edge,
             // or whole where its centre line still agrees with the estimate (a row's end).
             let skewed = gl.and_then(|g| controller.skewed_sides(&sides, &g, odo));
+            // A skewed frame's centre line still tells the camera's mount.
+            let centre = skewed.and(gl);
             let gl = if skewed.is_some() { None } else { gl };
             if gl.is_some()
                 && let [Some(left), Some(right)] = &sides
@@ -490,8 +492,16 @@ pub fn run(
                 _ => [None, None],
             });
             let one_edge = match lone {
-                [Some(line), None] => Some(Measurement::Edge { line, left: true }),
-                [None, Some(line)] => Some(Measurement::Edge { line, left: false }),
+                [Some(line), None] => Some(Measurement::Edge {
+                    line,
+                    left: true,
+                    centre,
+                }),
+                [None, Some(line)] => Some(Measurement::Edge {
+                    line,
+                    left: false,
+                    centre,
+                }),
                 _ => None,
             };
             controller.observe_plant_share(share);

@@ -845,6 +845,11 @@ pub enum Measurement {
         line: GroundLine,
         /// Whether it is the corridor's left edge.
         left: bool,
+        /// The frame's centre line where it showed both edges but they disagreed (see
+        /// [`Controller::skewed_sides`]): not for the row, only for the camera's yaw on its
+        /// mount. A camera pitched off its mount spreads its edges past `edge_skew_max` on
+        /// every frame, while their bisector still runs along the row.
+        centre: Option<GroundLine>,
     },
     /// No usable line this frame.
     NoLine,
@@ -1154,6 +1159,9 @@ pub struct Controller {
     camera_ahead: f32,
     /// The camera's yaw on its mount, as learnt (`mount_yaw_trigger`).
     mount_yaw: MountYaw,
+    /// The window's points from skewed frames' centre lines ([`Measurement::Edge`]'s
+    /// `centre`), for the mount's fit only.
+    mount_points: Vec<OdoPoint>,
 }
 
 /// The camera's yaw on its mount (rad, + = turned left), learnt as a running mean, over
@@ -1169,9 +1177,15 @@ struct MountYaw {
 }
 
 impl MountYaw {
-    /// Takes one estimate of the whole yaw at odometry distance `d`; returns the change to the
-    /// correction.
-    fn learn(&mut self, yaw: f32, d: f32, trigger: f32, span: f32) -> f32 {
+    /// Takes one estimate of the whole yaw at odometry distance `d`, from a window whose points
+    /// were seen over `seen_over` metres of driving; returns the change to the correction.
+    ///
+    /// An estimate counts for the driving since the last one, but for no more than its window
+    /// saw: the yaw shows only as the robot drives up to what it saw. After a restart a window
+    /// is one frame, from one spot; following 5 m without learning (far-open spells beside a
+    /// gap), such a frame's −3.8° took 79 % of the mean and a sound mount was turned by 3.4°
+    /// (fault-gap seed 10 at 1 m/s).
+    fn learn(&mut self, yaw: f32, d: f32, seen_over: f32, trigger: f32, span: f32) -> f32 {
         match self.first {
             None => {
                 self.first = Some(d);
@@ -1180,7 +1194,8 @@ impl MountYaw {
             Some(first) => {
                 let span = (d - first).min(span);
                 if span > 0.0 {
-                    self.mean += ((d - self.last) / span).min(1.0) * (yaw - self.mean);
+                    let step = (d - self.last).min(seen_over.max(0.0));
+                    self.mean += (step / span).min(1.0) * (yaw - self.mean);
                 }
             }
         }
@@ -1233,6 +1248,7 @@ impl Controller {
             long_fit: None,
             camera_ahead: 0.0,
             mount_yaw: MountYaw::default(),
+            mount_points: Vec::new(),
             narrow_since: None,
             blind_until: None,
             chord: ChordBias::default(),
@@ -1496,6 +1512,7 @@ impl Controller {
     /// restarts from the new points. For `far_open_blind` after the far-open cue on a bend a
     /// frame only keeps the gate tracking. Returns false when the gate dropped the whole frame.
     pub fn observe(&mut self, m: Measurement, at: Odometry, now: Odometry) -> bool {
+        let mut mount_line = None;
         let (g, shift, weight, side) = match m {
             Measurement::RowEnd => {
                 if self.gate != Gate::RowEnd {
@@ -1506,10 +1523,24 @@ impl Controller {
             }
             Measurement::NoLine => return true,
             Measurement::Line(g) => (g, 0.0, 1.0, Side::Centre),
-            Measurement::Edge { line, left } => {
+            Measurement::Edge { line, left, centre } => {
                 if self.params.one_edge_weight <= 0.0 || !self.edge_is_plausible(&line, left, at) {
                     return true;
                 }
+                // Only a centre line that agrees with the estimate: beside a gap the far side's
+                // edge pulls it out with range, which reads as a yaw (fault-gap seed 10 at
+                // 1 m/s: centre lines 25–30 cm off at 5.5–6 m learnt −4.7° on a sound mount).
+                let p = &self.params;
+                mount_line = centre.filter(|c| {
+                    self.agreeing_angle(
+                        c,
+                        0.0,
+                        at,
+                        p.skew_centre_max_angle,
+                        p.skew_centre_max_offset,
+                    )
+                    .is_some()
+                });
                 let side = if left { Side::Left } else { Side::Right };
                 (
                     line,
@@ -1519,8 +1550,6 @@ impl Controller {
                 )
             }
         };
-        let norm = (1.0 + g.slope * g.slope).sqrt();
-        let across = (-g.slope / norm, 1.0 / norm);
         if self.gate == Gate::RowEnd {
             return true;
         }
@@ -1544,32 +1573,42 @@ impl Controller {
         // the correction would amplify (straight seeds 1–3: 1.8–2.1 cm mean became 1.7–2.6).
         let chord_kappa = turn * p.chord_bend(kappa);
         let capture = Frame2::of(at);
-        let mut fresh = [None; 4];
-        for ((slot, &(x, y)), &clip) in fresh
-            .iter_mut()
-            .zip(g.pts.iter().take(g.points))
-            .zip(&g.clipped)
-        {
-            if clip && p.clipped_weight <= 0.0 {
-                continue;
+        let cam = capture.lift((self.camera_ahead, 0.0));
+        // A line's points in the odometry frame, each with its sigma.
+        let lift = |g: &GroundLine, shift: f32, weight: f32, side: Side| {
+            let norm = (1.0 + g.slope * g.slope).sqrt();
+            let across = (-g.slope / norm, 1.0 / norm);
+            let mut out = [None; 4];
+            for ((slot, &(x, y)), &clip) in out
+                .iter_mut()
+                .zip(g.pts.iter().take(g.points))
+                .zip(&g.clipped)
+            {
+                if clip && p.clipped_weight <= 0.0 {
+                    continue;
+                }
+                let factor = weight * if clip { p.clipped_weight } else { 1.0 };
+                let sigma = (sigma_near + sigma_per_m * x.abs()) / factor.sqrt();
+                // Off the chord onto the bend, then an edge's point across the edge by the
+                // half width.
+                let y = y - p.chord_correction * self.chord.at(side, x, chord_kappa);
+                let (ox, oy) = capture.lift((x + across.0 * shift, y + across.1 * shift));
+                *slot = Some((
+                    OdoPoint {
+                        x: ox,
+                        y: oy,
+                        w: 1.0 / (sigma * sigma),
+                        seen_at: at.distance,
+                        cam,
+                        edge: side != Side::Centre,
+                    },
+                    sigma,
+                ));
             }
-            let factor = weight * if clip { p.clipped_weight } else { 1.0 };
-            let sigma = (sigma_near + sigma_per_m * x.abs()) / factor.sqrt();
-            // Off the chord onto the bend, then an edge's point across the edge by the half width.
-            let y = y - p.chord_correction * self.chord.at(side, x, chord_kappa);
-            let (ox, oy) = capture.lift((x + across.0 * shift, y + across.1 * shift));
-            *slot = Some((
-                OdoPoint {
-                    x: ox,
-                    y: oy,
-                    w: 1.0 / (sigma * sigma),
-                    seen_at: at.distance,
-                    cam: capture.lift((self.camera_ahead, 0.0)),
-                    edge: side != Side::Centre,
-                },
-                sigma,
-            ));
-        }
+            out
+        };
+        let fresh = lift(&g, shift, weight, side);
+        let mount_fresh = mount_line.map(|c| lift(&c, 0.0, 1.0, Side::Centre));
         let frozen = self.frozen_kappa.is_some();
         let restart = (!frozen
             && self.dropped >= p.gate_reset
@@ -1588,21 +1627,29 @@ impl Controller {
             (far.0 - near.0 > 0.5).then(|| ((far.1 - near.1) / (far.0 - near.0)).atan())
         });
         let turned = !restart && skew.is_some_and(|a| a.abs() > p.gate_angle);
+        let passes = |(q, sigma): &&(OdoPoint, f32)| {
+            restart
+                || self.fit.is_none_or(|f| {
+                    let gate = if frozen {
+                        p.far_open_gate
+                    } else {
+                        p.gate_offset + 3.0 * sigma
+                    };
+                    f.residual((q.x, q.y)).abs() <= gate
+                })
+        };
         let kept: Vec<OdoPoint> = fresh
             .iter()
             .flatten()
-            .filter(|(q, sigma)| {
-                restart
-                    || self.fit.is_none_or(|f| {
-                        let gate = if frozen {
-                            p.far_open_gate
-                        } else {
-                            p.gate_offset + 3.0 * sigma
-                        };
-                        f.residual((q.x, q.y)).abs() <= gate
-                    })
-            })
+            .filter(passes)
             .filter(|_| !turned)
+            .map(|(q, _)| *q)
+            .collect();
+        let mount_kept: Vec<OdoPoint> = mount_fresh
+            .iter()
+            .flatten()
+            .flatten()
+            .filter(passes)
             .map(|(q, _)| *q)
             .collect();
         if kept.is_empty() {
@@ -1614,6 +1661,7 @@ impl Controller {
         }
         if restart {
             self.points.clear();
+            self.mount_points.clear();
             self.window_from = f32::MIN;
         }
         self.dropped = 0;
@@ -1625,6 +1673,8 @@ impl Controller {
         let from = self.window_from;
         let kept_from = from.min(now.distance - p.curvature_window);
         self.points.retain(|q| q.seen_at >= kept_from);
+        self.mount_points.extend(mount_kept);
+        self.mount_points.retain(|q| q.seen_at >= from);
         let here = Frame2::of(now);
         let loose = (0.0, 0.5 * p.curvature_prior);
         // The start prior fades out over `start_span`, so the estimate does not step where the
@@ -1665,21 +1715,31 @@ impl Controller {
             // Centre lines only: a lone edge is placed by the half width, so a camera pitched
             // off its mount casts it out or in by a share of the half width that grows with
             // range, which reads as a yaw (fault-knock seed 6, knocked 4° left and 2° down, 2 m
-            // in: −2.5° with the edges, +1.4° without).
+            // in: −2.5° with the edges, +1.4° without). The same pitch spreads the edges past
+            // `edge_skew_max` and demotes most frames to a lone edge (fault-knock seed 3: every
+            // frame of the first 2 m), so those frames' centre lines join here, and only here:
+            // the yaw was found 3.1 m in, not 4.1 (session 31).
             let window: Vec<OdoPoint> = self.points[recent..]
                 .iter()
                 .filter(|q| !q.edge)
+                .chain(&self.mount_points)
                 .copied()
                 .collect();
             if let Some((_, e)) = fit_row(&window, start(from), here, prior, Some(MOUNT_FIT_SIGMA))
             {
                 // The points are already turned by the correction; e is what is left of it.
                 let whole = self.mount_yaw.applied - e;
-                let turn =
-                    self.mount_yaw
-                        .learn(whole, now.distance, p.mount_yaw_trigger, p.mount_span);
+                let seen_over = window.iter().map(|q| q.seen_at).fold(f32::MIN, f32::max)
+                    - window.iter().map(|q| q.seen_at).fold(f32::MAX, f32::min);
+                let turn = self.mount_yaw.learn(
+                    whole,
+                    now.distance,
+                    seen_over,
+                    p.mount_yaw_trigger,
+                    p.mount_span,
+                );
                 if turn != 0.0 {
-                    for q in &mut self.points {
+                    for q in self.points.iter_mut().chain(&mut self.mount_points) {
                         let (x, y) = q.cam;
                         (q.x, q.y) = Frame2 { x, y, yaw: turn }.lift((q.x - x, q.y - y));
                     }
@@ -2770,9 +2830,11 @@ mod tests {
     /// Drives 20 m of a straight row seen by a camera 0.42 m ahead and knocked `knock` (rad) to
     /// the left on its mount, which the controller does not know: every frame's points are
     /// turned by −knock about the camera, less the mount's yaw the controller has learnt (as
-    /// closed_loop casts frames through it). The mean |offset| over the last 10 m and the
-    /// mount's yaw learnt.
-    fn knocked(p: ControlParams, knock: f32) -> (f32, Option<f32>) {
+    /// closed_loop casts frames through it). With `skewed` every frame comes as its right edge,
+    /// with (`Some(true)`) or without its centre line for the mount, as closed_loop sends a
+    /// frame whose edges disagree. The mean |offset| over the last 10 m and the mount's yaw
+    /// learnt.
+    fn knocked(p: ControlParams, knock: f32, skewed: Option<bool>) -> (f32, Option<f32>) {
         let ahead = 0.42;
         let mut c = Controller::new(p, 1.0).unwrap();
         c.set_camera_ahead(ahead);
@@ -2788,7 +2850,15 @@ mod tests {
                 }
                 let slope = (g.pts[1].1 - g.pts[0].1) / (g.pts[1].0 - g.pts[0].0);
                 (g.slope, g.y0) = (slope, g.pts[0].1 - slope * g.pts[0].0);
-                c.observe(Measurement::Line(g), o, o);
+                let m = match skewed {
+                    None => Measurement::Line(g),
+                    Some(with_centre) => Measurement::Edge {
+                        line: shifted_by(g, -c.half_width()),
+                        left: false,
+                        centre: with_centre.then_some(g),
+                    },
+                };
+                c.observe(m, o, o);
             }
             let cmd = c.command(o);
             advance(&mut o, cmd.speed, cmd.yaw_rate, 0.01);
@@ -2811,9 +2881,10 @@ mod tests {
                 ..learn.clone()
             },
             knock,
+            None,
         );
         assert_eq!(none, None, "nothing is learnt with the trigger at 0");
-        let (on, yaw) = knocked(learn.clone(), knock);
+        let (on, yaw) = knocked(learn.clone(), knock, None);
         let yaw = yaw.expect("an estimate");
         assert!(off > 0.05, "the knock should matter: {off} m");
         assert!(
@@ -2826,8 +2897,20 @@ mod tests {
             yaw.to_degrees(),
             knock.to_degrees()
         );
+        // Frames taken as their one edge: the edges tell nothing of the mount (a pitched
+        // camera casts them out by a share of the half width that grows with range), but a
+        // skewed frame's centre line does.
+        let (edges, yaw) = knocked(learn.clone(), knock, Some(false));
+        assert_eq!(yaw, None, "edges alone teach nothing");
+        assert!(edges > 0.05, "{edges} m");
+        let (centres, yaw) = knocked(learn.clone(), knock, Some(true));
+        assert!(centres < 0.25 * edges, "{centres} m vs {edges} m");
+        assert!(
+            yaw.is_some_and(|y| (y - knock).abs() < 0.2 * knock),
+            "{yaw:?}"
+        );
         // On a camera that sits true the estimate stays near zero and the robot on the row.
-        let (true_on, yaw) = knocked(learn, 0.0);
+        let (true_on, yaw) = knocked(learn, 0.0, None);
         assert!(true_on < 0.005, "{true_on} m");
         assert!(
             yaw.is_some_and(|y| y.abs() < 0.2f32.to_radians()),
@@ -2843,37 +2926,48 @@ mod tests {
         // 1.4 × the trigger: not over the first 2 m (√2 × it there), then at once.
         let mut early = MountYaw::default();
         let mut d = 0.0;
-        while early.learn(1.4 * trigger, d, trigger, span) == 0.0 {
+        while early.learn(1.4 * trigger, d, span, trigger, span) == 0.0 {
             d += 0.1;
         }
         assert!((2.0..2.2).contains(&d), "applied from {d} m");
         let mut m = MountYaw::default();
         // A sound mount's small estimates are learnt, never applied.
         for k in 0..100 {
-            assert_eq!(m.learn(0.02, k as f32 * 0.1, trigger, span), 0.0);
+            assert_eq!(m.learn(0.02, k as f32 * 0.1, span, trigger, span), 0.0);
         }
         assert!((m.learnt().unwrap() - 0.02).abs() < 1e-6);
         // A knock pulls the mean over the trigger within the span and is applied whole.
         let mut turned = 0.0;
         let mut d = 10.0;
         while m.learnt().unwrap() < trigger {
-            turned += m.learn(0.06, d, trigger, span);
+            turned += m.learn(0.06, d, span, trigger, span);
             d += 0.1;
             assert!(d < 18.0, "the knock should be found within the span");
         }
         assert_eq!(turned, m.learnt().unwrap());
         // The mean falling below the trigger keeps it applied; below half of it lets go.
         while m.learnt().unwrap() > 0.5 * trigger {
-            m.learn(0.0, d, trigger, span);
+            m.learn(0.0, d, span, trigger, span);
             assert!(m.learnt().unwrap() <= 0.5 * trigger || m.applied != 0.0);
             d += 0.1;
         }
-        m.learn(0.0, d, trigger, span);
+        m.learn(0.0, d, span, trigger, span);
         assert_eq!(m.applied, 0.0);
         // Standing still (no driving) changes nothing.
         let before = m;
-        m.learn(0.3, d, trigger, span);
+        m.learn(0.3, d, span, trigger, span);
         assert_eq!(m.learnt(), before.learnt());
+        // After 5 m without an estimate, one from a window seen from one spot counts for
+        // nothing; one seen over a metre counts for that metre.
+        m.learn(0.3, d + 5.0, 0.0, trigger, span);
+        assert_eq!(m.learnt(), before.learnt());
+        m.learn(0.3, d + 10.0, 1.0, trigger, span);
+        let want = before.mean + (0.3 - before.mean) / span;
+        assert!(
+            (m.learnt().unwrap() - want).abs() < 1e-6,
+            "{:?}",
+            m.learnt()
+        );
     }
 
     /// The estimate bends 1/50 m all along, but only one robot drives the bend: the other's
@@ -3261,7 +3355,8 @@ mod tests {
         assert!(c.observe(
             Measurement::Edge {
                 line: left_edge,
-                left: true
+                left: true,
+                centre: None,
             },
             o,
             o
@@ -3277,6 +3372,7 @@ mod tests {
             Measurement::Edge {
                 line: right_edge,
                 left: false,
+                centre: None,
             },
             o,
             o,
@@ -3293,6 +3389,7 @@ mod tests {
             Measurement::Edge {
                 line: skew,
                 left: false,
+                centre: None,
             },
             o,
             o,
@@ -3303,6 +3400,7 @@ mod tests {
             Measurement::Edge {
                 line: skew,
                 left: false,
+                centre: None,
             },
             o,
             o,
@@ -3325,6 +3423,7 @@ mod tests {
             Measurement::Edge {
                 line: left_edge,
                 left: true,
+                centre: None,
             },
             o,
             o,

@@ -472,9 +472,10 @@ fn every_fault_class_finishes_or_stops_without_contact() {
 
 /// The camera knocked 4° sideways and 2° down (fault-knock seed 3, the seed that touched
 /// plants before the mount was learnt): the controller learns the yaw within a degree while
-/// driving, and the robot keeps nearer the centre (4.5 against 7.2 cm mean, session 30) and
-/// touches fewer plants than with the learning off. It still brushes one leaf at 6.5 m, 6.4 cm
-/// off centre and turned 2.8° (open in issue 8).
+/// driving, and the robot keeps nearer the centre (4.0 against 7.2 cm mean, session 31) and
+/// touches no plant, where with the learning off it touches two. In session 30, before
+/// skewed frames' centre lines reached the mount, the yaw was found 4.1 m in and the robot
+/// brushed a leaf at 6.5 m.
 #[test]
 fn a_knocked_camera_is_learnt_in_the_loop() {
     let w = closed_loop::default_weights();
@@ -498,7 +499,8 @@ fn a_knocked_camera_is_learnt_in_the_loop() {
         let blind = scope.spawn(|| run(0.0));
         (learnt.join().unwrap(), blind.join().unwrap())
     });
-    assert!(learnt.contacts < blind.contacts, "{learnt:?}\n{blind:?}");
+    assert_eq!(learnt.contacts, 0, "{learnt:?}");
+    assert!(blind.contacts > 0, "the knock should matter: {blind:?}");
     assert!(learnt.completed, "{learnt:?}");
     assert!(
         (learnt.mount_yaw_deg - s.faults.knock_yaw_deg).abs() < 1.0,
