@@ -408,6 +408,13 @@ pub struct ControlParams {
     pub mount_yaw_trigger: f32,
     /// Driving (m) the running mean of the mount's yaw spans (`mount_yaw_trigger`).
     pub mount_span: f32,
+    /// Prior spread (rad) of each window's estimate of the mount's yaw, around the yaw already
+    /// applied (`mount_yaw_trigger`). The yaw shows only as the camera moves, a weak signal
+    /// in one window, so a tight prior pulls the estimate in: at 0.1 the 4° knock was learnt
+    /// at 2.6–3.7° on fault-knock seeds 2, 3, 6 and 7 (1 m/s, 10 m); at 1.0 at 2.6–4.3°,
+    /// seeds 2 and 7 3.05 → 1.46 and 5.76 → 2.66 cm mean (session 31, not yet swept on the
+    /// plain presets).
+    pub mount_fit_sigma: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
     /// a metre or two of frames, which see the same few crowns: on straight rows at 1 m/s a run
@@ -447,10 +454,6 @@ const LONG_BEND: f32 = 0.75;
 /// Share of `ControlParams::curvature_window` the kept points must span for the long fit to
 /// count.
 const LONG_SPAN: f32 = 0.75;
-
-/// Prior spread (rad) of the window fit's camera yaw that the mount's yaw is learnt from
-/// (`ControlParams::mount_yaw_trigger`): loose, a knock is a few degrees.
-const MOUNT_FIT_SIGMA: f32 = 0.1;
 
 /// Driving (m) from the first estimate of the mount's yaw before it may be applied: the first
 /// windows hold a metre of frames that see the same few crowns.
@@ -515,6 +518,7 @@ impl Default for ControlParams {
             far_open_long: 1.0,
             mount_yaw_trigger: 0.0436,
             mount_span: 8.0,
+            mount_fit_sigma: 0.1,
             start_ramp: 0.0,
             start_sigma: 0.02,
             start_sigma_heading: 0.8f32.to_radians(),
@@ -527,7 +531,7 @@ impl Default for ControlParams {
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 56] = [
+    pub const NAMES: [&'static str; 57] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -578,6 +582,7 @@ impl ControlParams {
         "far_open_long",
         "mount_yaw_trigger",
         "mount_span",
+        "mount_fit_sigma",
         "start_ramp",
         "start_sigma",
         "start_sigma_heading",
@@ -638,6 +643,7 @@ impl ControlParams {
             "far_open_long" => &mut self.far_open_long,
             "mount_yaw_trigger" => &mut self.mount_yaw_trigger,
             "mount_span" => &mut self.mount_span,
+            "mount_fit_sigma" => &mut self.mount_fit_sigma,
             "start_ramp" => &mut self.start_ramp,
             "start_sigma" => &mut self.start_sigma,
             "start_sigma_heading" => &mut self.start_sigma_heading,
@@ -799,6 +805,7 @@ impl ControlParams {
             0.5,
         )?;
         check_range("control.mount_span", self.mount_span, 0.1, 100.0)?;
+        check_range("control.mount_fit_sigma", self.mount_fit_sigma, 1e-3, 10.0)?;
         check_range("control.start_ramp", self.start_ramp, 0.0, 30.0)?;
         check_range("control.start_sigma", self.start_sigma, 0.0, 1.0)?;
         check_range(
@@ -1725,7 +1732,8 @@ impl Controller {
                 .chain(&self.mount_points)
                 .copied()
                 .collect();
-            if let Some((_, e)) = fit_row(&window, start(from), here, prior, Some(MOUNT_FIT_SIGMA))
+            if let Some((_, e)) =
+                fit_row(&window, start(from), here, prior, Some(p.mount_fit_sigma))
             {
                 // The points are already turned by the correction; e is what is left of it.
                 let whole = self.mount_yaw.applied - e;
