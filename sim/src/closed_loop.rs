@@ -492,18 +492,11 @@ pub fn run(
                 _ => [None, None],
             });
             let one_edge = match lone {
-                [Some(line), None] => Some(Measurement::Edge {
-                    line,
-                    left: true,
-                    centre,
-                }),
-                [None, Some(line)] => Some(Measurement::Edge {
-                    line,
-                    left: false,
-                    centre,
-                }),
+                [Some(line), None] => Some((line, true)),
+                [None, Some(line)] => Some((line, false)),
                 _ => None,
-            };
+            }
+            .map(|(line, left)| Measurement::Edge { line, left, centre });
             controller.observe_plant_share(share);
             // Only where the GA ran: frames without a fit carry a zero octagon.
             let far_width = (det.generations > 0)
