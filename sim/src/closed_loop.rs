@@ -367,6 +367,9 @@ pub fn run(
     let latency_steps = (cfg.latency_s / dt).round() as u64;
     let settle_steps = (0.3 / dt).round() as u64;
     let row_length = scenario.row_length;
+    // The end zone lies before the corridor's last plant (not the planted length, which a
+    // gap at the row's end cuts short).
+    let end_zone = world.garden.corridor_end() - END_ZONE_M;
     let time_limit = 2.0 * (row_length - x0) / scenario.speed + 20.0;
     let max_steps = (time_limit / dt).ceil() as u64;
     let rows = vertex_rows(cfg.robot.intrinsics.height);
@@ -528,7 +531,7 @@ pub fn run(
                     .collect();
                 (!errs.is_empty()).then(|| errs.iter().sum::<f32>() / errs.len() as f32)
             });
-            let in_row = pose.position.x < row_length - END_ZONE_M;
+            let in_row = pose.position.x < end_zone;
             acc.frame(in_row, gl.is_some(), line_error_px);
             let record = FrameRecord {
                 index: frames,
@@ -567,7 +570,7 @@ pub fn run(
         let estimate = controller.errors(odo);
         if controller.gate() != gate {
             gate = controller.gate();
-            if gate == Gate::Stopped && pose.position.x < row_length - END_ZONE_M {
+            if gate == Gate::Stopped && pose.position.x < end_zone {
                 stops += 1;
             }
             observer.on_event(&LoopEvent::Gate { t, gate });
@@ -676,7 +679,7 @@ pub fn run(
         speed_m_s: scenario.speed,
         row_length_m: row_length,
         distance_m: distance,
-        completed: max_x >= row_length - END_ZONE_M,
+        completed: max_x >= end_zone,
         contacts,
         colliders_touched: touched.len() as u32,
         stops,

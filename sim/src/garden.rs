@@ -528,6 +528,20 @@ impl Garden {
         self.spec.rows / 2
     }
 
+    /// Where the camera's corridor ends: the along-row position of its last plant on either
+    /// side, no further than the planted length (the planted length if it has none). Missing
+    /// end plants (`gap_probability`) end the row early, and a robot that stops by the last
+    /// plant there has finished it.
+    pub fn corridor_end(&self) -> f32 {
+        let l = self.corridor_left_row();
+        self.plants
+            .iter()
+            .filter(|p| p.row == l || p.row + 1 == l)
+            .map(|p| p.base.x)
+            .reduce(f32::max)
+            .map_or(self.spec.row_length, |x| x.min(self.spec.row_length))
+    }
+
     /// The true centre of the camera's corridor at along-row position x (world point on the ground).
     pub fn corridor_centre(&self, x: f32) -> Vec3 {
         let l = self.corridor_left_row();
@@ -955,6 +969,23 @@ mod tests {
                 other => panic!("{field}: expected InvalidSpec, got {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn the_corridor_ends_at_its_last_plant() {
+        let mut g = Garden::generate(&GardenSpec::default(), 5).unwrap();
+        let length = g.spec.row_length;
+        let end = g.corridor_end();
+        assert!(end <= length && end > length - 0.5, "{end} of {length}");
+        // Other rows' plants do not count; the corridor's own last metre gone ends it sooner.
+        let l = g.corridor_left_row();
+        g.plants
+            .retain(|p| !((p.row == l || p.row + 1 == l) && p.base.x > length - 1.5));
+        let cut = g.corridor_end();
+        assert!(cut <= length - 1.5 && cut > length - 3.0, "{cut}");
+        assert!(g.plants.iter().any(|p| p.base.x > length - 1.5));
+        g.plants.clear();
+        assert_eq!(g.corridor_end(), length);
     }
 
     #[test]
