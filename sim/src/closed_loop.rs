@@ -398,6 +398,7 @@ pub fn run(
     let mut gate = controller.gate();
     let mut stopped_since: Option<f32> = None;
     let mut max_x = f32::MIN;
+    let mut mount_applied_m = 0.0f32;
     let mut end_reason = "timeout";
     let mut t = 0.0f32;
 
@@ -619,6 +620,9 @@ pub fn run(
         }
         let (ct, he) = row_errors(&world.garden, &after);
         let x = after.position.x;
+        if controller.mount_yaw() != 0.0 {
+            mount_applied_m += (x - pose.position.x).max(0.0);
+        }
         max_x = max_x.max(x);
         if gate != Gate::Waiting && x <= row_length {
             acc.sample(ct, he);
@@ -697,6 +701,7 @@ pub fn run(
         detect_s: detect_s as f32,
         real_time_factor: sim_s / wall_s.max(1e-6),
         mount_yaw_deg: controller.mount_yaw().to_degrees(),
+        mount_applied_m,
     })
 }
 

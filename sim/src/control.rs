@@ -412,8 +412,9 @@ pub struct ControlParams {
     /// applied (`mount_yaw_trigger`). The yaw shows only as the camera moves, a weak signal
     /// in one window, so a tight prior pulls the estimate in: at 0.1 the 4° knock was learnt
     /// at 2.6–3.7° on fault-knock seeds 2, 3, 6 and 7 (1 m/s, 10 m), at 1.0 at 2.6–4.3°
-    /// (seeds 2 and 7 3.05 → 1.46 and 5.76 → 2.66 cm mean). 1.0 since session 32: no plain
-    /// run triggers at either value (seeds 1–20 at 1 m/s, 1–10 at 0.3 m/s).
+    /// (seeds 2 and 7 3.05 → 1.46 and 5.76 → 2.66 cm mean). But a loose prior lets sound
+    /// cameras trigger too: on the held-out seeds 11–20 at 1 m/s, 6 of 70 plain rows applied a
+    /// yaw for a while at 1.0 (gaps seed 15: 9.5 → 18.5 cm max), 1 of 70 at 0.1 (session 32).
     pub mount_fit_sigma: f32,
     /// Driving (m) from the first estimate over which the steering command ramps from
     /// [`START_GAIN`] of itself to all of it (0 = full from the start). The first estimate holds
@@ -518,7 +519,7 @@ impl Default for ControlParams {
             far_open_long: 1.0,
             mount_yaw_trigger: 0.0436,
             mount_span: 8.0,
-            mount_fit_sigma: 1.0,
+            mount_fit_sigma: 0.1,
             start_ramp: 0.0,
             start_sigma: 0.02,
             start_sigma_heading: 0.8f32.to_radians(),

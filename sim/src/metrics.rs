@@ -54,6 +54,10 @@ pub struct RunSummary {
     /// The camera's yaw on its mount as the controller had learnt and applied it at the run's
     /// end (degrees, + = turned left; 0 = the nominal mount, `mount_yaw_trigger`).
     pub mount_yaw_deg: f32,
+    /// Driving (m along the row) during which a learnt mount yaw was applied. Positive with
+    /// `mount_yaw_deg` 0 means one was applied and let go: a sound camera's false trigger shows
+    /// here, not in the end value.
+    pub mount_applied_m: f32,
 }
 
 /// The end zone: a run is complete when the body origin gets this close to the row's end (m).

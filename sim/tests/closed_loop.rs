@@ -50,6 +50,10 @@ fn a_short_straight_row_is_followed_without_contacts_and_the_track_is_reproducib
     assert_eq!(ra.contacts, 0, "{ra:?}");
     assert!(ra.cross_track_max_m < 0.10, "{ra:?}");
     assert!(ra.heading_rms_deg < 3.0, "{ra:?}");
+    assert_eq!(
+        ra.mount_applied_m, 0.0,
+        "a sound camera stays on its nominal mount"
+    );
     assert!(ra.frames > 20);
     assert!(a.0.len() > 300);
     assert_eq!(a.0, b.0, "same seed, same track");
@@ -73,6 +77,7 @@ fn a_slow_curved_row_is_followed_without_contacts() {
     assert!(r.cross_track_max_m < 0.10, "{r:?}");
     // Stopped at the row's end, not where the last plants left the view 0.7 m before it.
     assert!(r.completed && r.end == "row-end", "{r:?}");
+    assert_eq!(r.mount_applied_m, 0.0, "{r:?}");
 }
 
 /// The largest distance (m) and heading difference (rad) between dead reckoning and the truth.

@@ -509,6 +509,9 @@ fn a_knocked_camera_is_learnt_in_the_loop() {
         s.faults.knock_yaw_deg
     );
     assert_eq!(blind.mount_yaw_deg, 0.0);
+    assert_eq!(blind.mount_applied_m, 0.0);
+    // Found within the first third and kept: applied over 6.4 of the 9.5 m driven.
+    assert!(learnt.mount_applied_m > 5.0, "{learnt:?}");
     assert!(
         learnt.cross_track_mean_m < 0.7 * blind.cross_track_mean_m,
         "{} m learnt vs {} m blind",

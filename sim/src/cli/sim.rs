@@ -189,6 +189,12 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             s.detection_rate * 100.0,
             s.frames,
         );
+        if s.mount_applied_m > 0.0 {
+            println!(
+                "camera mount: yaw {:+.2}° learnt at the end, one applied over {:.1} m",
+                s.mount_yaw_deg, s.mount_applied_m
+            );
+        }
         println!(
             "{:.1} s simulated in {:.1} s (real-time factor {:.2}; render {:.1} s, detect {:.1} s)",
             s.sim_s, s.wall_s, s.real_time_factor, s.render_s, s.detect_s
