@@ -208,3 +208,61 @@ fn a_bad_odometry_spec_is_named_on_the_command_line() {
         );
     }
 }
+
+#[test]
+fn a_sweep_can_hold_out_seeds_and_says_when_they_run_out() {
+    let json = std::env::temp_dir().join(format!("goji-sweep-first-{}.json", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_goji"))
+        .args([
+            "sweep",
+            "--presets",
+            "fault-row-end",
+            "--speeds",
+            "1",
+            "--length",
+            "3",
+        ])
+        .args([
+            "--first-seed",
+            "11",
+            "--seeds",
+            "2",
+            "--jobs",
+            "2",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&json).unwrap();
+    std::fs::remove_file(&json).ok();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let seeds: Vec<u64> = v["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [11, 12]);
+
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_goji"))
+        .args([
+            "sweep",
+            "--first-seed",
+            &u64::MAX.to_string(),
+            "--seeds",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--first-seed"),
+        "{err}"
+    );
+}

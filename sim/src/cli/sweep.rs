@@ -19,9 +19,12 @@ pub struct Args {
     /// `plain` for every plain one.
     #[arg(long, value_delimiter = ',')]
     pub presets: Option<Vec<String>>,
-    /// Seeds 1..=N.
+    /// How many seeds: FIRST..FIRST+N (`--first-seed`).
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
+    /// The first seed. Presets were tuned on seeds 1–10; `--first-seed 11` holds them out.
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
     /// Comma-separated speeds (m/s).
     #[arg(long, value_delimiter = ',', default_values_t = vec![0.3, 1.0])]
     pub speeds: Vec<f32>,
@@ -109,10 +112,14 @@ pub fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     if a.seeds == 0 || a.speeds.is_empty() || presets.is_empty() {
         return Err("sweep: need at least one preset, seed and speed".into());
     }
+    let last = a
+        .first_seed
+        .checked_add(a.seeds - 1)
+        .ok_or("sweep: --first-seed + --seeds runs past the largest seed")?;
     let mut scenarios = Vec::new();
     for p in &presets {
         for &speed in &a.speeds {
-            for seed in 1..=a.seeds {
+            for seed in a.first_seed..=last {
                 scenarios
                     .push(Scenario::preset(p, seed)?.with_options(&a.opts.options(Some(speed)))?);
             }
