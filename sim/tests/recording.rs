@@ -179,8 +179,8 @@ fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
             .unwrap()
             .times("camera/image", FRAME)
             .to_vec();
-        // Two flushes (every 10 frames) out: kill it.
-        if frames.len() >= 2 * goji_viz::DEFAULT_FLUSH_EVERY as usize {
+        // A frame past the second flush (every 10 frames) is out, so that flush returned: kill.
+        if frames.len() > 2 * goji_viz::DEFAULT_FLUSH_EVERY as usize {
             break frames;
         }
     };
@@ -196,8 +196,11 @@ fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
         frames.len()
     );
     assert_eq!(frames, &(0..frames.len() as i64).collect::<Vec<_>>()[..]);
-    let flushed = frames.len() / goji_viz::DEFAULT_FLUSH_EVERY as usize
-        * goji_viz::DEFAULT_FLUSH_EVERY as usize;
+    // Rerun writes in the background too, so the last frame's image on disk does not mean its
+    // own flush ran: only that the flush before that frame began had returned.
+    let every = goji_viz::DEFAULT_FLUSH_EVERY as usize;
+    let flushed = (frames.len() - 1) / every * every;
+    assert!(flushed >= 2 * every, "{flushed} frames surely flushed");
     for e in [
         "camera/soil",
         "camera/octagon",
@@ -206,7 +209,7 @@ fn a_killed_goji_sim_keeps_every_frame_before_its_last_flush() {
     ] {
         let t = c.times(e, FRAME);
         assert!(
-            t.len() >= flushed.min(frames.len()) * if e == "world/robot/camera" { 3 } else { 1 },
+            t.len() >= flushed * if e == "world/robot/camera" { 3 } else { 1 },
             "{e}: {} rows for {} flushed frames",
             t.len(),
             flushed
