@@ -301,6 +301,13 @@ pub struct ControlParams {
     pub one_edge_max_angle: f32,
     /// Largest distance (m) between the centre a lone edge implies and the estimate's.
     pub one_edge_max_offset: f32,
+    /// Driving (m) on lone edges alone, since the last whole line was kept, after which lone
+    /// edges no longer count, so the gate holds, slows and stops (0 = no limit). A lone edge is
+    /// placed by the half width, and the estimate it keeps can only agree with itself: behind
+    /// a sun patch that demoted every frame to its left edge for 9.8 m, held-out fault-sun seed
+    /// 17 at 0.3 m/s ran 36 cm off into the shrubs (11 contacts) while its estimate read the
+    /// robot within 2 cm of the centre (session 33).
+    pub one_edge_max_run: f32,
     /// Largest angle (rad) between a confident frame's two edges on the ground, on a straight
     /// row (0 = no check). Beside a gap the octagon's side on the gap's side runs from the
     /// corridor's far end to the image's corner: the frame is called confident, its centre
@@ -443,6 +450,10 @@ pub struct ControlParams {
     pub rate_window: f32,
     /// Evidence (rad²/s, Σ given² · dt) that [`RateLoop`] starts with for an efficiency of 1.
     pub rate_prior: f32,
+    /// Time constant (s) over which [`RateLoop`] learns a steady yaw rate that the platform
+    /// adds to what it is told (ruts and side slopes turn it), and takes it off the command;
+    /// 0 = off.
+    pub rate_bias_tau: f32,
 }
 
 /// The share of the steering command at the first estimate when `start_ramp` is set.
@@ -498,6 +509,7 @@ impl Default for ControlParams {
             half_width: 0.65,
             half_width_gain: 0.1,
             one_edge_weight: 0.5,
+            one_edge_max_run: 0.0,
             one_edge_max_angle: 5f32.to_radians(),
             one_edge_max_offset: 0.2,
             edge_skew_max: 4f32.to_radians(),
@@ -526,13 +538,14 @@ impl Default for ControlParams {
             start_span: 8.0,
             rate_window: 60.0,
             rate_prior: 1e-3,
+            rate_bias_tau: 0.0,
         }
     }
 }
 
 impl ControlParams {
     /// Names of the tunable fields, for `set` and its error message.
-    pub const NAMES: [&'static str; 57] = [
+    pub const NAMES: [&'static str; 59] = [
         "look_ahead",
         "look_ahead_min",
         "window",
@@ -562,6 +575,7 @@ impl ControlParams {
         "half_width",
         "half_width_gain",
         "one_edge_weight",
+        "one_edge_max_run",
         "one_edge_max_angle",
         "one_edge_max_offset",
         "edge_skew_max",
@@ -590,6 +604,7 @@ impl ControlParams {
         "start_span",
         "rate_window",
         "rate_prior",
+        "rate_bias_tau",
     ];
 
     /// Sets one field by name (`goji sim --tune window=6`), then checks the whole tuning.
@@ -623,6 +638,7 @@ impl ControlParams {
             "half_width" => &mut self.half_width,
             "half_width_gain" => &mut self.half_width_gain,
             "one_edge_weight" => &mut self.one_edge_weight,
+            "one_edge_max_run" => &mut self.one_edge_max_run,
             "one_edge_max_angle" => &mut self.one_edge_max_angle,
             "one_edge_max_offset" => &mut self.one_edge_max_offset,
             "edge_skew_max" => &mut self.edge_skew_max,
@@ -651,6 +667,7 @@ impl ControlParams {
             "start_span" => &mut self.start_span,
             "rate_window" => &mut self.rate_window,
             "rate_prior" => &mut self.rate_prior,
+            "rate_bias_tau" => &mut self.rate_bias_tau,
             "gate_reset" | "parked_reset" => {
                 let (what, count) = if name == "gate_reset" {
                     ("control.gate_reset", &mut self.gate_reset)
@@ -751,6 +768,12 @@ impl ControlParams {
         check_range("control.half_width_gain", self.half_width_gain, 0.0, 1.0)?;
         check_range("control.one_edge_weight", self.one_edge_weight, 0.0, 1.0)?;
         check_range(
+            "control.one_edge_max_run",
+            self.one_edge_max_run,
+            0.0,
+            1000.0,
+        )?;
+        check_range(
             "control.one_edge_max_angle",
             self.one_edge_max_angle,
             0.0,
@@ -818,6 +841,7 @@ impl ControlParams {
         check_range("control.start_span", self.start_span, 0.01, 1000.0)?;
         check_range("control.rate_window", self.rate_window, 0.0, 3600.0)?;
         check_range("control.rate_prior", self.rate_prior, 1e-6, 10.0)?;
+        check_range("control.rate_bias_tau", self.rate_bias_tau, 0.0, 3600.0)?;
         check_range(
             "control.gate_reset_distance",
             self.gate_reset_distance,
@@ -1155,6 +1179,9 @@ pub struct Controller {
     /// Odometry distance from which the far end has looked corridor-wide again (on the path's
     /// quarter-metre steps, which is fine enough for `far_open_release`).
     narrow_since: Option<f32>,
+    /// Odometry distance of the first lone edge since the last whole line was kept
+    /// (`one_edge_max_run`).
+    edges_since: Option<f32>,
     /// Odometry distance up to which frames leave the estimate alone (`far_open_blind`).
     blind_until: Option<f32>,
     /// The detector's chord bias on a bending row, for this camera (empty: no correction).
@@ -1258,6 +1285,7 @@ impl Controller {
             mount_yaw: MountYaw::default(),
             mount_points: Vec::new(),
             narrow_since: None,
+            edges_since: None,
             blind_until: None,
             chord: ChordBias::default(),
             started: None,
@@ -1535,6 +1563,11 @@ impl Controller {
                 if self.params.one_edge_weight <= 0.0 || !self.edge_is_plausible(&line, left, at) {
                     return true;
                 }
+                let run_max = self.params.one_edge_max_run;
+                let since = *self.edges_since.get_or_insert(at.distance);
+                if run_max > 0.0 && at.distance - since > run_max {
+                    return true;
+                }
                 // Only a centre line that agrees with the estimate: beside a gap the far side's
                 // edge pulls it out with range, which reads as a yaw (fault-gap seed 10 at
                 // 1 m/s: centre lines 25–30 cm off at 5.5–6 m learnt −4.7° on a sound mount).
@@ -1673,6 +1706,9 @@ impl Controller {
             self.window_from = f32::MIN;
         }
         self.dropped = 0;
+        if side == Side::Centre {
+            self.edges_since = None;
+        }
         if self.started.is_none() {
             self.start_prior = PosePrior::new(at, p.start_sigma, p.start_sigma_heading);
         }
@@ -1884,6 +1920,9 @@ pub struct RateLoop {
     given_sq: f32,
     /// The yaw rate given to the drive last step, which the gyro now measures.
     given: f32,
+    /// The yaw rate (rad/s) the platform turns by beyond the efficiency times what it was
+    /// given, low-passed over `rate_bias_tau`.
+    bias: f32,
 }
 
 /// The efficiency is taken within these bounds; one below means the platform turns short.
@@ -1904,15 +1943,21 @@ impl RateLoop {
         if !Self::is_on(p) {
             return cmd;
         }
+        if p.rate_bias_tau > 0.0 {
+            let residual = measured - self.efficiency(p.rate_prior) * self.given;
+            self.bias += (dt / p.rate_bias_tau).min(1.0) * (residual - self.bias);
+        }
+        // The efficiency from what the platform turned less its bias: a bias taken off the
+        // command would otherwise read as a platform that does not turn at all.
         let keep = (-dt / p.rate_window).exp();
-        self.given_measured = keep * self.given_measured + self.given * measured * dt;
+        self.given_measured = keep * self.given_measured + self.given * (measured - self.bias) * dt;
         self.given_sq = keep * self.given_sq + self.given * self.given * dt;
+        let efficiency = self.efficiency(p.rate_prior);
         let out = Command {
             speed: cmd.speed,
             yaw_rate: (cmd.yaw_rate
-                + cmd.speed
-                    * curvature.unwrap_or(0.0)
-                    * (1.0 / self.efficiency(p.rate_prior) - 1.0))
+                + cmd.speed * curvature.unwrap_or(0.0) * (1.0 / efficiency - 1.0)
+                - self.bias / efficiency)
                 .clamp(-p.max_yaw_rate, p.max_yaw_rate),
         };
         self.given = out.yaw_rate;
@@ -2283,6 +2328,44 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_rate_loop_takes_a_steady_platform_yaw_off_the_command_when_asked() {
+        // A platform that turns 0.85 of what it is told plus 0.005 rad/s of its own (a rut or
+        // a side slope), on a straight estimate that asks for no turn at 0.3 m/s.
+        let dt = 0.01;
+        let straight = Command {
+            speed: 0.3,
+            yaw_rate: 0.0,
+        };
+        let run = |p: &ControlParams| {
+            let mut rl = RateLoop::default();
+            let mut measured = 0.0;
+            for _ in 0..6_000 {
+                measured = 0.85 * rl.drive(straight, Some(0.0), measured, p, dt).yaw_rate + 0.005;
+            }
+            (rl.efficiency(p.rate_prior), measured)
+        };
+        let p = ControlParams::default();
+        assert_eq!(p.rate_bias_tau, 0.0, "off by default");
+        let (eta, measured) = run(&p);
+        assert_eq!(
+            (eta, measured),
+            (1.0, 0.005),
+            "off: the platform's own turn stays"
+        );
+        let on = ControlParams {
+            rate_bias_tau: 5.0,
+            ..p.clone()
+        };
+        let (eta, measured) = run(&on);
+        assert!(
+            measured.abs() < 2e-4,
+            "60 s in, the platform turns {measured} rad/s"
+        );
+        // The command that cancels the bias is not read as a platform that does not turn.
+        assert!(eta > 0.95, "efficiency {eta}");
     }
 
     #[test]
@@ -3439,6 +3522,62 @@ mod tests {
         );
         assert_eq!(c.errors(o), None);
         assert_eq!(c.gate(), Gate::Waiting);
+    }
+
+    #[test]
+    fn lone_edges_alone_keep_the_gate_only_for_one_edge_max_run() {
+        let o = along;
+        let left = || Measurement::Edge {
+            line: shifted_by(straight_ahead(), ControlParams::default().half_width),
+            left: true,
+            centre: None,
+        };
+        // A whole line at 0 m, then only the left edge, every 0.1 m to 8 m.
+        let drive = |p: ControlParams, whole_at: Option<f32>| {
+            let mut c = Controller::new(p, 1.0).unwrap();
+            c.observe(Measurement::Line(straight_ahead()), o(0.0), o(0.0));
+            let mut gates = Vec::new();
+            for k in 1..=80 {
+                let d = k as f32 * 0.1;
+                let m = if whole_at.is_some_and(|w| (d - w).abs() < 0.05) {
+                    Measurement::Line(straight_ahead())
+                } else {
+                    left()
+                };
+                c.observe(m, o(d), o(d));
+                c.command(o(d));
+                gates.push((d, c.gate()));
+            }
+            gates
+        };
+        let first_stop = |gates: &[(f32, Gate)]| {
+            gates
+                .iter()
+                .find(|(_, g)| *g == Gate::Stopped)
+                .map(|(d, _)| *d)
+        };
+        let p = ControlParams::default();
+        assert_eq!(p.one_edge_max_run, 0.0, "off by default");
+        let free = drive(p.clone(), None);
+        assert!(free.iter().all(|(_, g)| *g == Gate::Tracking), "{free:?}");
+        let limited = ControlParams {
+            one_edge_max_run: 3.0,
+            ..p
+        };
+        let gates = drive(limited.clone(), None);
+        // Tracking on the edges for 3 m past the first one (0.1 m), then hold, slow and stop.
+        assert!(
+            gates
+                .iter()
+                .take_while(|(d, _)| *d < 3.1)
+                .all(|(_, g)| *g == Gate::Tracking)
+        );
+        let stop = first_stop(&gates).expect("stops");
+        assert!(stop > 3.1 && stop < 6.0, "stopped at {stop} m");
+        // A whole line at 2.5 m starts the count again.
+        let gates = drive(limited, Some(2.5));
+        let stop = first_stop(&gates).expect("stops");
+        assert!(stop > 5.6, "stopped at {stop} m");
     }
 
     #[test]
