@@ -509,7 +509,7 @@ impl Default for ControlParams {
             half_width: 0.65,
             half_width_gain: 0.1,
             one_edge_weight: 0.5,
-            one_edge_max_run: 0.0,
+            one_edge_max_run: 4.0,
             one_edge_max_angle: 5f32.to_radians(),
             one_edge_max_offset: 0.2,
             edge_skew_max: 4f32.to_radians(),
@@ -2966,7 +2966,11 @@ mod tests {
     #[test]
     fn a_knocked_camera_is_found_while_driving() {
         let knock = 4f32.to_radians();
-        let learn = ControlParams::default();
+        // Lone edges for all 20 m: no limit on them, which would stop the robot 4 m in.
+        let learn = ControlParams {
+            one_edge_max_run: 0.0,
+            ..ControlParams::default()
+        };
         let (off, none) = knocked(
             ControlParams {
                 mount_yaw_trigger: 0.0,
@@ -3556,8 +3560,10 @@ mod tests {
                 .find(|(_, g)| *g == Gate::Stopped)
                 .map(|(d, _)| *d)
         };
-        let p = ControlParams::default();
-        assert_eq!(p.one_edge_max_run, 0.0, "off by default");
+        let p = ControlParams {
+            one_edge_max_run: 0.0,
+            ..ControlParams::default()
+        };
         let free = drive(p.clone(), None);
         assert!(free.iter().all(|(_, g)| *g == Gate::Tracking), "{free:?}");
         let limited = ControlParams {

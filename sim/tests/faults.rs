@@ -519,3 +519,46 @@ fn a_knocked_camera_is_learnt_in_the_loop() {
         blind.cross_track_mean_m
     );
 }
+
+/// A sun patch that blinds the right half of every frame (fault-sun seed 3): each frame is
+/// demoted to its left edge, the only evidence is that edge placed by the half width, and no
+/// frame of the run shows a whole line. Driving on it the robot runs 21 cm off by 9 m (and
+/// held-out seed 17 at 0.3 m/s 36 cm, into the shrubs); with lone edges trusted for 4 m past
+/// the last whole line (`one_edge_max_run`) it holds, slows and stops 8 cm off (session 33).
+#[test]
+fn a_robot_blinded_on_one_side_stops_instead_of_following_one_edge() {
+    let w = closed_loop::default_weights();
+    let s = Scenario::preset("fault-sun", 3)
+        .unwrap()
+        .with_options(&ScenarioOptions {
+            length: Some(10.0),
+            speed: Some(1.0),
+            ..ScenarioOptions::default()
+        })
+        .unwrap();
+    let run = |limit: f32| {
+        let mut cfg = LoopConfig::default();
+        cfg.render.threads = 1;
+        cfg.control.one_edge_max_run = limit;
+        closed_loop::run(&s, &w, &cfg, &mut Frames::default()).unwrap()
+    };
+    let default_limit = LoopConfig::default().control.one_edge_max_run;
+    assert!(default_limit > 0.0);
+    let (limited, free) = std::thread::scope(|scope| {
+        let limited = scope.spawn(|| run(default_limit));
+        let free = scope.spawn(|| run(0.0));
+        (limited.join().unwrap(), free.join().unwrap())
+    });
+    assert_eq!(
+        free.detection_rate, 0.0,
+        "no whole line in the run: {free:?}"
+    );
+    assert!(
+        free.cross_track_max_m > 0.15,
+        "driven on one edge: {free:?}"
+    );
+    assert_eq!(limited.end, "stopped", "{limited:?}");
+    assert_eq!(limited.contacts, 0, "{limited:?}");
+    assert!(limited.distance_m < 7.0, "{limited:?}");
+    assert!(limited.cross_track_max_m < 0.1, "{limited:?}");
+}
