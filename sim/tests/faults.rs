@@ -3,8 +3,10 @@
 //! row or a safe stop without touching a plant.
 
 use goji_sim::closed_loop::{self, FrameRecord, LoopConfig, LoopObserver};
+use goji_sim::control::ControlParams;
 use goji_sim::faults::{FaultSpec, Freshness, Injector, Shot, exposure, frame_hash, motion_blur};
 use goji_sim::garden::{Garden, Season};
+use goji_sim::metrics::RunSummary;
 use goji_sim::render::Frame;
 use goji_sim::scenario::{FAULT_PRESETS, PRESETS, Scenario, ScenarioOptions, expand_presets};
 
@@ -470,6 +472,38 @@ fn every_fault_class_finishes_or_stops_without_contact() {
     }
 }
 
+/// Seed 3 of a fault preset, 10 m at 1 m/s.
+fn ten_metres(preset: &str) -> Scenario {
+    Scenario::preset(preset, 3)
+        .unwrap()
+        .with_options(&ScenarioOptions {
+            length: Some(10.0),
+            speed: Some(1.0),
+            ..ScenarioOptions::default()
+        })
+        .unwrap()
+}
+
+/// `s` driven twice side by side, with the default controller as `set(…, true)` leaves it and
+/// as `set(…, false)` changes it.
+fn with_and_without(
+    s: &Scenario,
+    set: impl Fn(&mut ControlParams, bool) + Sync,
+) -> (RunSummary, RunSummary) {
+    let w = closed_loop::default_weights();
+    let run = |on: bool| {
+        let mut cfg = LoopConfig::default();
+        cfg.render.threads = 1;
+        set(&mut cfg.control, on);
+        closed_loop::run(s, &w, &cfg, &mut Frames::default()).unwrap()
+    };
+    std::thread::scope(|scope| {
+        let with = scope.spawn(|| run(true));
+        let without = scope.spawn(|| run(false));
+        (with.join().unwrap(), without.join().unwrap())
+    })
+}
+
 /// The camera knocked 4° sideways and 2° down (fault-knock seed 3, the seed that touched
 /// plants before the mount was learnt): the controller learns the yaw within a degree while
 /// driving, and the robot keeps nearer the centre (4.0 against 7.2 cm mean, session 31) and
@@ -478,26 +512,11 @@ fn every_fault_class_finishes_or_stops_without_contact() {
 /// brushed a leaf at 6.5 m.
 #[test]
 fn a_knocked_camera_is_learnt_in_the_loop() {
-    let w = closed_loop::default_weights();
-    let s = Scenario::preset("fault-knock", 3)
-        .unwrap()
-        .with_options(&ScenarioOptions {
-            length: Some(10.0),
-            speed: Some(1.0),
-            ..ScenarioOptions::default()
-        })
-        .unwrap();
-    let run = |trigger: f32| {
-        let mut cfg = LoopConfig::default();
-        cfg.render.threads = 1;
-        cfg.control.mount_yaw_trigger = trigger;
-        closed_loop::run(&s, &w, &cfg, &mut Frames::default()).unwrap()
-    };
-    let default_trigger = LoopConfig::default().control.mount_yaw_trigger;
-    let (learnt, blind) = std::thread::scope(|scope| {
-        let learnt = scope.spawn(|| run(default_trigger));
-        let blind = scope.spawn(|| run(0.0));
-        (learnt.join().unwrap(), blind.join().unwrap())
+    let s = ten_metres("fault-knock");
+    let (learnt, blind) = with_and_without(&s, |c, on| {
+        if !on {
+            c.mount_yaw_trigger = 0.0;
+        }
     });
     assert_eq!(learnt.contacts, 0, "{learnt:?}");
     assert!(blind.contacts > 0, "the knock should matter: {blind:?}");
@@ -527,27 +546,12 @@ fn a_knocked_camera_is_learnt_in_the_loop() {
 /// the last whole line (`one_edge_max_run`) it holds, slows and stops 8 cm off (session 33).
 #[test]
 fn a_robot_blinded_on_one_side_stops_instead_of_following_one_edge() {
-    let w = closed_loop::default_weights();
-    let s = Scenario::preset("fault-sun", 3)
-        .unwrap()
-        .with_options(&ScenarioOptions {
-            length: Some(10.0),
-            speed: Some(1.0),
-            ..ScenarioOptions::default()
-        })
-        .unwrap();
-    let run = |limit: f32| {
-        let mut cfg = LoopConfig::default();
-        cfg.render.threads = 1;
-        cfg.control.one_edge_max_run = limit;
-        closed_loop::run(&s, &w, &cfg, &mut Frames::default()).unwrap()
-    };
-    let default_limit = LoopConfig::default().control.one_edge_max_run;
-    assert!(default_limit > 0.0);
-    let (limited, free) = std::thread::scope(|scope| {
-        let limited = scope.spawn(|| run(default_limit));
-        let free = scope.spawn(|| run(0.0));
-        (limited.join().unwrap(), free.join().unwrap())
+    assert!(LoopConfig::default().control.one_edge_max_run > 0.0);
+    let s = ten_metres("fault-sun");
+    let (limited, free) = with_and_without(&s, |c, on| {
+        if !on {
+            c.one_edge_max_run = 0.0;
+        }
     });
     assert_eq!(
         free.detection_rate, 0.0,
