@@ -452,7 +452,10 @@ pub struct ControlParams {
     pub rate_prior: f32,
     /// Time constant (s) over which [`RateLoop`] learns a steady yaw rate that the platform
     /// adds to what it is told (ruts and side slopes turn it), and takes it off the command;
-    /// 0 = off.
+    /// 0 = off, and so with the rate loop off. The proportional law answers such a yaw with a
+    /// standing offset of about ω·L²/(2v): on held-out straight seed 18 at 0.3 m/s, 0.005 rad/s
+    /// kept the robot 4–7 cm off for 13 m (2.50 / 6.6 cm; 1.57 / 5.0 cm at 5 s). Off until a
+    /// sweep says so: bumpy seed 11 went 2.50 → 2.99 cm (session 33).
     pub rate_bias_tau: f32,
 }
 
