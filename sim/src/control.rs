@@ -454,8 +454,10 @@ pub struct ControlParams {
     /// adds to what it is told (ruts and side slopes turn it), and takes it off the command;
     /// 0 = off, and so with the rate loop off. The proportional law answers such a yaw with a
     /// standing offset of about ω·L²/(2v): on held-out straight seed 18 at 0.3 m/s, 0.005 rad/s
-    /// kept the robot 4–7 cm off for 13 m (2.50 / 6.6 cm; 1.57 / 5.0 cm at 5 s). Off until a
-    /// sweep says so: bumpy seed 11 went 2.50 → 2.99 cm (session 33).
+    /// kept the robot 4–7 cm off for 13 m (2.50 / 6.6 cm; 1.57 / 5.0 cm at 5 s). Off: over the
+    /// plain presets (seeds 1–10 at both speeds, 11–20 at 0.3 m/s) 5 s lowered 20 of 21 means
+    /// by up to 0.14 cm, but with 5, 10 or 20 s knocked-camera seed 3 at 1 m/s brushes a leaf,
+    /// which `a_knocked_camera_is_learnt_in_the_loop` forbids (session 34).
     pub rate_bias_tau: f32,
 }
 
@@ -1956,11 +1958,14 @@ impl RateLoop {
         self.given_measured = keep * self.given_measured + self.given * (measured - self.bias) * dt;
         self.given_sq = keep * self.given_sq + self.given * self.given * dt;
         let efficiency = self.efficiency(p.rate_prior);
+        // A robot told to stand must stand: the bias is a turn the platform makes while it
+        // drives (and the gyro's own, which no command cancels).
+        let bias = if cmd.speed == 0.0 { 0.0 } else { self.bias };
         let out = Command {
             speed: cmd.speed,
             yaw_rate: (cmd.yaw_rate
                 + cmd.speed * curvature.unwrap_or(0.0) * (1.0 / efficiency - 1.0)
-                - self.bias / efficiency)
+                - bias / efficiency)
                 .clamp(-p.max_yaw_rate, p.max_yaw_rate),
         };
         self.given = out.yaw_rate;
@@ -2369,6 +2374,13 @@ mod tests {
         );
         // The command that cancels the bias is not read as a platform that does not turn.
         assert!(eta > 0.95, "efficiency {eta}");
+        // Told to stand, it is not told to turn on the spot.
+        let mut rl = RateLoop::default();
+        for _ in 0..6_000 {
+            rl.drive(straight, Some(0.0), 0.005, &on, dt);
+        }
+        let stand = Command::default();
+        assert_eq!(rl.drive(stand, None, 0.005, &on, dt), stand);
     }
 
     #[test]
