@@ -455,9 +455,9 @@ pub struct ControlParams {
     /// 0 = off, and so with the rate loop off. The proportional law answers such a yaw with a
     /// standing offset of about ω·L²/(2v): on held-out straight seed 18 at 0.3 m/s, 0.005 rad/s
     /// kept the robot 4–7 cm off for 13 m (2.50 / 6.6 cm; 1.57 / 5.0 cm at 5 s). Off: over the
-    /// plain presets (seeds 1–10 at both speeds, 11–20 at 0.3 m/s) 5 s lowered 20 of 21 means
-    /// by up to 0.14 cm, but with 5, 10 or 20 s knocked-camera seed 3 at 1 m/s brushes a leaf,
-    /// which `a_knocked_camera_is_learnt_in_the_loop` forbids (session 34).
+    /// plain presets, seeds 1–20, 5 s lowered 13 of 14 means at 0.3 m/s by up to 0.14 cm and
+    /// left 1 m/s within 0.08 cm, but with 5, 10 or 20 s knocked-camera seed 3 at 1 m/s
+    /// brushes a leaf, which `a_knocked_camera_is_learnt_in_the_loop` forbids (session 34).
     pub rate_bias_tau: f32,
 }
 
